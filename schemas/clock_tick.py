@@ -1,0 +1,29 @@
+"""Lockstep clock: the follower's simulation time drives the other sites."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from pydantic import Field
+
+from schemas.base import StreamMessage
+
+
+class ClockTick(StreamMessage):
+    """The driver's simulated time; participants run their cycles up to it."""
+
+    SCHEMA: ClassVar[str] = "pleura.ClockTick"
+    VERSION: ClassVar[str] = "1.0"
+
+    sim_time_ns: int = Field(ge=0)
+    period_ns: int = Field(gt=0)
+
+
+class ClockAck(StreamMessage):
+    """A participant has finished every cycle up to `sim_time_ns`."""
+
+    SCHEMA: ClassVar[str] = "pleura.ClockAck"
+    VERSION: ClassVar[str] = "1.0"
+
+    site: str
+    sim_time_ns: int = Field(ge=0)
