@@ -1,0 +1,120 @@
+"""A drift-free fixed-rate loop with absolute deadlines, miss counting and jitter figures.
+
+Deadlines are t0 + k·period, never "now + period", so the rate does not drift. A cycle that
+starts more than one period after its deadline is a miss. When the loop falls several periods
+behind it skips the cycles it can no longer run on time (counted as skipped, and as misses)
+instead of bursting through them.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.site.clock import Clock, WallClock
+
+
+@dataclass
+class LoopStatistics:
+    cycles: int
+    misses: int
+    skipped: int
+    lateness_us_p50: float
+    lateness_us_p99: float
+    lateness_us_max: float
+    period_jitter_us_p99: float
+
+    @property
+    def miss_pct(self) -> float:
+        scheduled = self.cycles + self.skipped
+        return 100.0 * (self.misses + self.skipped) / scheduled if scheduled else 0.0
+
+    def as_dict(self) -> dict[str, float]:
+        d = dict(self.__dict__)
+        d["miss_pct"] = self.miss_pct
+        return d
+
+
+class FixedRateLoop:
+    """Runs `body(cycle, deadline_ns)` every `period_ns` on `clock` until stopped."""
+
+    def __init__(
+        self,
+        period_ns: int,
+        clock: Clock | None = None,
+        *,
+        history: int = 1 << 16,
+    ) -> None:
+        if period_ns <= 0:
+            raise ValueError("period_ns must be positive")
+        self.period_ns = int(period_ns)
+        self.clock: Clock = clock if clock is not None else WallClock()
+        self._stop = threading.Event()
+        self._lateness = np.zeros(history, dtype=np.int64)
+        self._intervals = np.zeros(history, dtype=np.int64)
+        self.cycles = 0
+        self.misses = 0
+        self.skipped = 0
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    @property
+    def stopped(self) -> bool:
+        return self._stop.is_set()
+
+    def run(
+        self,
+        body: Callable[[int, int], None],
+        *,
+        max_cycles: int | None = None,
+        start_ns: int | None = None,
+    ) -> LoopStatistics:
+        clock = self.clock
+        period = self.period_ns
+        t0 = clock.now_ns() + period if start_ns is None else start_ns
+        k = 0
+        last_start: int | None = None
+        n = len(self._lateness)
+        while not self._stop.is_set() and (max_cycles is None or self.cycles < max_cycles):
+            deadline = t0 + k * period
+            if not clock.sleep_until(deadline):
+                break
+            start = clock.now_ns()
+            late = start - deadline
+            if late > period:
+                self.misses += 1
+                behind = late // period
+                if behind > 1:
+                    # Too far behind: drop the cycles that can no longer start on time.
+                    self.skipped += int(behind) - 1
+                    k += int(behind) - 1
+                    deadline = t0 + k * period
+            i = self.cycles % n
+            self._lateness[i] = late
+            self._intervals[i] = (start - last_start) if last_start is not None else period
+            last_start = start
+            body(self.cycles, deadline)
+            clock.cycle_done(deadline)
+            self.cycles += 1
+            k += 1
+        return self.statistics()
+
+    def statistics(self) -> LoopStatistics:
+        count = min(self.cycles, len(self._lateness))
+        if count == 0:
+            return LoopStatistics(0, 0, 0, 0.0, 0.0, 0.0, 0.0)
+        late = self._lateness[:count] / 1e3
+        jitter = np.abs(self._intervals[:count] - self.period_ns) / 1e3
+        return LoopStatistics(
+            cycles=self.cycles,
+            misses=self.misses,
+            skipped=self.skipped,
+            lateness_us_p50=float(np.percentile(late, 50)),
+            lateness_us_p99=float(np.percentile(late, 99)),
+            lateness_us_max=float(late.max()),
+            period_jitter_us_p99=float(np.percentile(jitter, 99)),
+        )

@@ -1,0 +1,58 @@
+"""Per-key sequence checking that tells restarts and replays apart from reordering.
+
+Within one sender epoch a sequence number must grow: a repeat is a duplicate, a smaller one
+is reordering (both dropped), a jump is loss (counted, accepted). A new epoch is a new sender
+(a restarted process, a replay loop) and starts a fresh sequence.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from enum import Enum
+
+
+class SeqVerdict(Enum):
+    IN_ORDER = "in_order"
+    NEW_EPOCH = "new_epoch"
+    GAP = "gap"
+    DUPLICATE = "duplicate"
+    REORDERED = "reordered"
+
+    @property
+    def accepted(self) -> bool:
+        return self in (SeqVerdict.IN_ORDER, SeqVerdict.NEW_EPOCH, SeqVerdict.GAP)
+
+
+class SequenceTracker:
+    """Tracks the last sequence number of each sender epoch seen on one key."""
+
+    def __init__(self, max_epochs: int = 16) -> None:
+        self._last: OrderedDict[int, int] = OrderedDict()
+        self._max_epochs = max_epochs
+        self.received = 0
+        self.lost = 0
+        self.duplicates = 0
+        self.reordered = 0
+        self.new_epochs = 0
+
+    def check(self, epoch: int, seq: int) -> SeqVerdict:
+        self.received += 1
+        last = self._last.get(epoch)
+        if last is None:
+            self.new_epochs += 1
+            self._last[epoch] = seq
+            if len(self._last) > self._max_epochs:
+                self._last.popitem(last=False)
+            return SeqVerdict.NEW_EPOCH
+        if seq == last + 1:
+            self._last[epoch] = seq
+            return SeqVerdict.IN_ORDER
+        if seq > last:
+            self.lost += seq - last - 1
+            self._last[epoch] = seq
+            return SeqVerdict.GAP
+        if seq == last:
+            self.duplicates += 1
+            return SeqVerdict.DUPLICATE
+        self.reordered += 1
+        return SeqVerdict.REORDERED

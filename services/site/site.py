@@ -1,0 +1,413 @@
+"""A site: one Zenoh session with typed publishers and validating subscribers.
+
+This is the thin edge every service stands on. Publishing stamps sender epoch, sequence
+number and monotonic send time, validates and encodes; receiving decodes, validates, checks
+the sequence and counts every dropped payload with its reason, so a bad payload never reaches
+a controller and never stops the site. Both directions pass through the site's injected
+network model. Every site holds a liveliness token, answers a `latest` query for its settings
+and publishes link statistics once a second.
+"""
+
+from __future__ import annotations
+
+import logging
+import random
+import threading
+import time
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+import zenoh
+
+from schemas import (
+    ExamEvent,
+    LinkStatistics,
+    Message,
+    NetworkSettings,
+    PayloadError,
+    SessionKeys,
+    SiteSettings,
+    StreamMessage,
+    StreamStatistics,
+    decode,
+    encode,
+    encoding_for,
+    expected_schema,
+)
+from services import __version__
+from services.site.clock import Clock, WallClock
+from services.site.network_injector import NetworkInjector
+from services.site.qos import StreamKind, publisher_qos
+from services.site.sequence_tracker import SeqVerdict, SequenceTracker
+from services.site.zenoh_config import TransportOptions, open_session
+
+log = logging.getLogger("pleura.site")
+
+M = TypeVar("M", bound=Message)
+
+
+def new_epoch() -> int:
+    """A random sender epoch per process start (63 bits: fits every msgpack reader)."""
+    return random.SystemRandom().getrandbits(63)
+
+
+@dataclass
+class Received(Generic[M]):
+    """A validated message with where and when it arrived (after the network model)."""
+
+    message: M
+    key: str
+    recv_ns: int
+    verdict: SeqVerdict
+
+
+class StreamCounters:
+    """Receive-side counters of one key, reported in LinkStatistics."""
+
+    def __init__(self, key: str) -> None:
+        self.key = key
+        self.sequence = SequenceTracker()
+        self.invalid: Counter[str] = Counter()
+        self.window_received = 0
+        self.last_recv_ns = 0
+        self.gap_ns_max = 0
+
+    def on_valid(self, recv_ns: int) -> None:
+        if self.last_recv_ns:
+            self.gap_ns_max = max(self.gap_ns_max, recv_ns - self.last_recv_ns)
+        self.last_recv_ns = recv_ns
+        self.window_received += 1
+
+    def snapshot(self, window_s: float) -> StreamStatistics:
+        seq = self.sequence
+        stats = StreamStatistics(
+            key=self.key,
+            received=seq.received,
+            invalid=sum(self.invalid.values()),
+            lost=seq.lost,
+            reordered=seq.reordered,
+            duplicates=seq.duplicates,
+            new_epochs=seq.new_epochs,
+            rate_hz=self.window_received / window_s if window_s > 0 else 0.0,
+            gap_ms_max=self.gap_ns_max / 1e6,
+        )
+        self.window_received = 0
+        self.gap_ns_max = 0
+        return stats
+
+
+class Publisher(Generic[M]):
+    """Publishes one schema on one key with the QoS of its stream kind."""
+
+    def __init__(self, site: Site, key: str, cls: type[M], kind: StreamKind) -> None:
+        self.site = site
+        self.key = key
+        self.cls = cls
+        self.kind = kind
+        self.seq = 0
+        self._encoding = zenoh.Encoding(encoding_for(cls))
+        self._publisher = site.session.declare_publisher(
+            key, encoding=self._encoding, **publisher_qos(kind)
+        )
+
+    def publish(self, **fields: Any) -> M:
+        """Build (validated), stamp, encode and send a stream message; returns it."""
+        if issubclass(self.cls, StreamMessage):
+            self.seq += 1
+            fields["epoch"] = self.site.epoch
+            fields["seq"] = self.seq
+            fields["send_time_ns"] = time.monotonic_ns()
+        message = self.cls(**fields)
+        self.put(message)
+        return message
+
+    def put(self, message: M) -> None:
+        payload = encode(message)
+        self.put_bytes(payload)
+
+    def put_bytes(self, payload: bytes) -> None:
+        publisher = self._publisher
+        self.site.injector.route(
+            self.key, "out", lambda: publisher.put(payload), time.monotonic_ns()
+        )
+
+    def undeclare(self) -> None:
+        self._publisher.undeclare()
+
+
+class Subscription(Generic[M]):
+    """Validating subscriber. With a handler, each accepted message is passed to it on the
+    delivery thread (keep it short); without one, messages queue for `drain`/`latest`."""
+
+    def __init__(
+        self,
+        site: Site,
+        key: str,
+        cls: type[M] | None,
+        handler: Callable[[Received[M]], None] | None,
+        maxlen: int,
+    ) -> None:
+        self.site = site
+        self.key = key
+        self.cls = cls
+        self.handler = handler
+        self.counters: dict[str, StreamCounters] = {}
+        self._queue: deque[Received[M]] = deque(maxlen=maxlen)
+        self._latest: Received[M] | None = None
+        self.overflowed = 0
+        self._subscriber = site.session.declare_subscriber(key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        arrival = time.monotonic_ns()
+        key = str(sample.key_expr)
+        payload = sample.payload.to_bytes()
+        self.site.injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
+
+    def _counters(self, key: str) -> StreamCounters:
+        counters = self.counters.get(key)
+        if counters is None:
+            counters = self.counters[key] = StreamCounters(key)
+            self.site._register_counters(counters)
+        return counters
+
+    def _deliver(self, key: str, payload: bytes) -> None:
+        recv_ns = time.monotonic_ns()
+        counters = self._counters(key)
+        try:
+            message = decode(payload, self.cls or expected_schema(key))
+        except PayloadError as exc:
+            counters.invalid[exc.reason] += 1
+            self.site._log_invalid(key, exc, counters.invalid[exc.reason])
+            return
+        verdict = SeqVerdict.IN_ORDER
+        if isinstance(message, StreamMessage):
+            verdict = counters.sequence.check(message.epoch, message.seq)
+            if not verdict.accepted:
+                return
+        counters.on_valid(recv_ns)
+        received = Received(message, key, recv_ns, verdict)  # type: ignore[arg-type]
+        self._latest = received
+        if self.handler is not None:
+            try:
+                self.handler(received)
+            except Exception:  # a handler bug must not kill the delivery thread
+                log.exception("handler for %s failed", key)
+        else:
+            if len(self._queue) == self._queue.maxlen:
+                self.overflowed += 1
+            self._queue.append(received)
+
+    def drain(self) -> list[Received[M]]:
+        """Every queued message since the last drain, oldest first."""
+        out = []
+        queue = self._queue
+        while queue:
+            out.append(queue.popleft())
+        return out
+
+    def latest(self) -> Received[M] | None:
+        return self._latest
+
+    def undeclare(self) -> None:
+        self._subscriber.undeclare()
+
+
+class Site:
+    """One pleura site (leader, follower, anatomy, recorder, ...) on one Zenoh session."""
+
+    def __init__(
+        self,
+        name: str,
+        session: str,
+        transport: TransportOptions | None = None,
+        *,
+        clock: Clock | None = None,
+        injector: NetworkInjector | None = None,
+        seed: int = 0,
+        parameters: dict[str, Any] | None = None,
+        stats_period_s: float = 1.0,
+    ) -> None:
+        self.name = name
+        self.keys = SessionKeys(session)
+        self.transport = transport or TransportOptions.for_site(name)
+        self.clock: Clock = clock or WallClock()
+        self.injector = injector or NetworkInjector(seed=seed)
+        self.seed = seed
+        self.parameters = dict(parameters or {})
+        self.epoch = new_epoch()
+        self.stats_period_s = stats_period_s
+        self.session: zenoh.Session = None  # type: ignore[assignment]
+        self._counters: list[StreamCounters] = []
+        self._publishers: dict[tuple[str, str], Publisher[Any]] = {}
+        self._subscriptions: list[Subscription[Any]] = []
+        self._declared: list[Any] = []
+        self._stop = threading.Event()
+        self._stats_thread: threading.Thread | None = None
+        self.extra_statistics: Callable[[], dict[str, Any]] | None = None
+        self._settings_message: SiteSettings | None = None
+
+    # -- lifetime ---------------------------------------------------------------------
+    def open(self) -> Site:
+        self.session = open_session(self.transport)
+        self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
+        self._declared.append(
+            self.session.declare_queryable(
+                self.keys.settings_latest(self.name), self._answer_settings
+            )
+        )
+        self._declared.append(
+            self.session.declare_queryable(self.keys.net_control(self.name), self._answer_net)
+        )
+        self.publish_settings()
+        if self.stats_period_s > 0:
+            self._stats_thread = threading.Thread(
+                target=self._stats_loop, name=f"{self.name}-stats", daemon=True
+            )
+            self._stats_thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._stats_thread is not None:
+            self._stats_thread.join(timeout=2.0)
+        self.injector.close()
+        if self.session is not None and not self.session.is_closed():
+            self.session.close()
+
+    def __enter__(self) -> Site:
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- streams ----------------------------------------------------------------------
+    def publisher(
+        self, key: str, cls: type[M], kind: StreamKind = StreamKind.CONTROL
+    ) -> Publisher[M]:
+        found = self._publishers.get((key, cls.SCHEMA))
+        if found is None:
+            found = self._publishers[(key, cls.SCHEMA)] = Publisher(self, key, cls, kind)
+        return found  # type: ignore[return-value]
+
+    def subscribe(
+        self,
+        key: str,
+        cls: type[M] | None = None,
+        handler: Callable[[Received[M]], None] | None = None,
+        *,
+        maxlen: int = 4096,
+    ) -> Subscription[M]:
+        subscription = Subscription(self, key, cls, handler, maxlen)
+        self._subscriptions.append(subscription)
+        return subscription
+
+    def event(
+        self, kind: str, detail: str = "", point: str | None = None, **values: float
+    ) -> ExamEvent:
+        """Publish an exam or safety event on the session's event key."""
+        publisher = self.publisher(self.keys.exam_events, ExamEvent, StreamKind.EVENT)
+        return publisher.publish(
+            site=self.name, kind=kind, detail=detail, point=point, values=values
+        )
+
+    def query_latest(self, key: str, cls: type[M], timeout_s: float = 2.0) -> M | None:
+        """Ask a `latest` queryable (late joiners); None if nobody answered in time."""
+        for reply in self.session.get(key, timeout=timeout_s):
+            if reply.ok is None:
+                continue
+            try:
+                return decode(reply.ok.payload.to_bytes(), cls)  # type: ignore[return-value]
+            except PayloadError as exc:
+                log.warning("latest reply on %s rejected: %s", key, exc)
+        return None
+
+    def declare_latest(self, key: str, current: Callable[[], Message | None]) -> None:
+        """Answer `key` with whatever `current()` returns (nothing while it returns None)."""
+
+        def answer(query: zenoh.Query) -> None:
+            message = current()
+            if message is not None:
+                query.reply(key, encode(message), encoding=zenoh.Encoding(encoding_for(type(message))))
+
+        self._declared.append(self.session.declare_queryable(key, answer))
+
+    # -- settings and statistics ------------------------------------------------------
+    def publish_settings(self, **parameters: Any) -> SiteSettings:
+        self.parameters.update(parameters)
+        publisher = self.publisher(self.keys.settings(self.name), SiteSettings, StreamKind.EVENT)
+        self._settings_message = publisher.publish(
+            site=self.name,
+            session=self.keys.session,
+            software_version=__version__,
+            seed=self.seed,
+            clock=self.clock.name,
+            parameters=self.parameters,
+        )
+        self.publish_network_settings()
+        return self._settings_message
+
+    def network_settings(self) -> NetworkSettings:
+        return NetworkSettings(
+            epoch=self.epoch,
+            seq=0,
+            send_time_ns=time.monotonic_ns(),
+            site=self.name,
+            seed=self.injector.seed,
+            rules=self.injector.rules,
+        )
+
+    def publish_network_settings(self) -> None:
+        publisher = self.publisher(
+            self.keys.net_settings(self.name), NetworkSettings, StreamKind.EVENT
+        )
+        publisher.publish(site=self.name, seed=self.injector.seed, rules=self.injector.rules)
+
+    def _answer_settings(self, query: zenoh.Query) -> None:
+        if self._settings_message is not None:
+            query.reply(
+                query.key_expr,
+                encode(self._settings_message),
+                encoding=zenoh.Encoding(encoding_for(SiteSettings)),
+            )
+
+    def _answer_net(self, query: zenoh.Query) -> None:
+        from services.site.network_control import answer_network_query
+
+        answer_network_query(self, query)
+
+    def _register_counters(self, counters: StreamCounters) -> None:
+        self._counters.append(counters)
+
+    def statistics(self) -> LinkStatistics:
+        extra = self.extra_statistics() if self.extra_statistics else {}
+        return LinkStatistics(
+            epoch=self.epoch,
+            seq=0,
+            send_time_ns=time.monotonic_ns(),
+            site=self.name,
+            window_s=self.stats_period_s,
+            streams=[c.snapshot(self.stats_period_s) for c in list(self._counters)],
+            injected_dropped=self.injector.dropped,
+            injected_delayed=self.injector.delayed,
+            **extra,
+        )
+
+    def _stats_loop(self) -> None:
+        publisher = self.publisher(
+            self.keys.net_stats(self.name), LinkStatistics, StreamKind.TELEMETRY
+        )
+        while not self._stop.wait(self.stats_period_s):
+            try:
+                stats = self.statistics()
+                publisher.publish(**{k: v for k, v in stats.__dict__.items()
+                                     if k not in ("epoch", "seq", "send_time_ns")})
+            except Exception:  # statistics must never take a site down
+                log.exception("link statistics failed")
+
+    _LOG_FIRST = 5
+
+    def _log_invalid(self, key: str, exc: PayloadError, count: int) -> None:
+        if count <= self._LOG_FIRST or count % 1000 == 0:
+            log.warning("dropped payload on %s (%s, #%d): %s", key, exc.reason, count, exc)
