@@ -1,0 +1,290 @@
+"""`pleura replay`: republish a recording on its keys with its original timing and encoding.
+
+Timing follows an absolute schedule: message i goes out at
+`pass_start + (log_time_i - log_time_first) / rate` on the monotonic clock (sleep, then a
+short spin), so errors do not accumulate as they would with sleep(delta). A read-ahead
+thread decodes the file (chunk decompression, epoch rewrites) into a bounded queue so the
+publishing thread only waits and puts. Pass 0 sends the recorded bytes unchanged; each
+further `--loop` pass gets fresh sender epochs (see `epoch_rewrite`). Each key is published
+with the QoS its live site uses. Conventions follow `ros2 bag play`: --rate, --loop,
+--start-offset, --playback-duration, --delay, --topics/--keys, --exclude.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import random
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+from mcap.reader import make_reader
+
+from schemas import remap_session
+from services.recorder.epoch_rewrite import EpochRewriter
+from services.recorder.key_qos import qos_for_key
+from services.site.zenoh_config import TransportOptions, open_session
+
+log = logging.getLogger("pleura.replay")
+
+_END = None
+_LATENESS_KEEP = 1 << 20
+
+
+@dataclass
+class ReplayOptions:
+    path: Path
+    transport: TransportOptions = field(default_factory=lambda: TransportOptions.for_site("replay"))
+    rate: float = 1.0
+    loops: int = 1
+    """Passes over the file; 0 loops until stopped."""
+    keys: list[str] = field(default_factory=list)
+    exclude: list[str] = field(default_factory=list)
+    start_s: float = 0.0
+    duration_s: float | None = None
+    remap_session: str | None = None
+    delay_s: float = 0.0
+    wait_matching_s: float = 0.0
+    """Wait up to this long for every key to have a subscriber before the first message."""
+    spin_s: float = 0.0003
+    """The last part of each wait is a busy wait (OS sleeps overshoot by 50–100 µs)."""
+    read_ahead: int = 10000
+
+
+@dataclass
+class ReplayReport:
+    published: int = 0
+    passes: int = 0
+    keys: list[str] = field(default_factory=list)
+    rewritten: int = 0
+    lateness_us_p50: float = 0.0
+    lateness_us_p99: float = 0.0
+    lateness_us_max: float = 0.0
+    stopped: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def _matches(key: str, exprs: list[str]) -> bool:
+    target = zenoh.KeyExpr(key)
+    return any(zenoh.KeyExpr(e).intersects(target) for e in exprs)
+
+
+@dataclass
+class _Channel:
+    topic: str
+    out_key: str
+    encoding: str
+
+
+class Replayer:
+    def __init__(self, options: ReplayOptions) -> None:
+        if options.rate <= 0:
+            raise ValueError("--rate must be positive")
+        if options.loops < 0:
+            raise ValueError("--loops must be 0 (forever) or more")
+        self.options = options
+        self._stop = threading.Event()
+        self._halt = threading.Event()
+        """Ends the read-ahead thread (set by stop() and when publishing ends)."""
+        self.rewriter = EpochRewriter(salt=random.SystemRandom().getrandbits(63))
+        self._lateness: list[int] = []
+        self._read_error: BaseException | None = None
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._halt.set()
+
+    # -- the file ---------------------------------------------------------------------------
+    def _channels(self, reader: Any) -> dict[int, _Channel]:
+        summary = reader.get_summary()
+        if summary is None:
+            raise ValueError(
+                f"{self.options.path} has no summary (recording not finished?): "
+                "run `pleura inspect --recover FILE` first"
+            )
+        chosen: dict[int, _Channel] = {}
+        for cid, channel in summary.channels.items():
+            topic = channel.topic
+            if self.options.keys and not _matches(topic, self.options.keys):
+                continue
+            if self.options.exclude and _matches(topic, self.options.exclude):
+                continue
+            encoding = channel.metadata.get("zenoh_encoding", "")
+            if not encoding:
+                schema = summary.schemas.get(channel.schema_id)
+                encoding = f"application/msgpack;{schema.name}" if schema else ""
+            out_key = topic
+            if self.options.remap_session:
+                out_key = remap_session(topic, self.options.remap_session)
+            chosen[cid] = _Channel(topic, out_key, encoding)
+        return chosen
+
+    def _window(self, reader: Any) -> tuple[int, int | None]:
+        stats = reader.get_summary().statistics
+        start = (stats.message_start_time if stats else 0) + int(self.options.start_s * 1e9)
+        end = None
+        if self.options.duration_s is not None:
+            end = start + int(self.options.duration_s * 1e9)
+        return start, end
+
+    def _read_ahead(self, out: queue.Queue, channels: dict[int, _Channel]) -> None:
+        """Producer thread: (pass, log_time, channel id, payload) in log-time order."""
+        try:
+            with open(self.options.path, "rb") as stream:
+                reader = make_reader(stream)
+                start, end = self._window(reader)
+                topics = sorted({c.topic for c in channels.values()})
+                pass_index = 0
+                while not self._halt.is_set():
+                    if self.options.loops and pass_index >= self.options.loops:
+                        break
+                    sent_any = False
+                    for _, channel, message in reader.iter_messages(
+                        topics=topics, start_time=start, end_time=end, log_time_order=True
+                    ):
+                        if channel.id not in channels:
+                            continue
+                        data = self.rewriter.rewrite(pass_index, message.data)
+                        item = (pass_index, message.log_time, channel.id, data)
+                        while not self._halt.is_set():
+                            try:
+                                out.put(item, timeout=0.1)
+                                break
+                            except queue.Full:
+                                continue
+                        if self._halt.is_set():
+                            return
+                        sent_any = True
+                    if not sent_any:
+                        break
+                    pass_index += 1
+        except BaseException as exc:  # surfaced by run()
+            self._read_error = exc
+        finally:
+            while True:
+                try:
+                    out.put(_END, timeout=0.1)
+                    break
+                except queue.Full:
+                    if self._halt.is_set():
+                        break
+
+    # -- timing -----------------------------------------------------------------------------
+    def _wait_until(self, target_ns: int) -> bool:
+        spin_ns = int(self.options.spin_s * 1e9)
+        while True:
+            remaining = target_ns - time.monotonic_ns()
+            if remaining <= 0:
+                return True
+            if self._stop.is_set():
+                return False
+            if remaining > spin_ns:
+                time.sleep(min(remaining - spin_ns, 50_000_000) / 1e9)
+
+    def _wait_matching(self, publishers: dict[int, zenoh.Publisher]) -> None:
+        deadline = time.monotonic() + self.options.wait_matching_s
+        while time.monotonic() < deadline and not self._stop.is_set():
+            if all(p.matching_status for p in publishers.values()):
+                return
+            time.sleep(0.01)
+        missing = [str(p.key_expr) for p in publishers.values() if not p.matching_status]
+        if missing and self.options.wait_matching_s > 0:
+            log.warning("no subscriber yet on %s; replaying anyway", ", ".join(missing))
+
+    # -- run --------------------------------------------------------------------------------
+    def run(self) -> ReplayReport:
+        opts = self.options
+        with open(opts.path, "rb") as stream:
+            channels = self._channels(make_reader(stream))
+        report = ReplayReport(keys=sorted({c.out_key for c in channels.values()}))
+        if not channels:
+            log.warning("no channel of %s matches the key filters", opts.path)
+            return report
+        old_switch = sys.getswitchinterval()
+        sys.setswitchinterval(1e-4)  # the reader thread must not hold the GIL for 5 ms
+        try:
+            with open_session(opts.transport) as session:
+                publishers = {
+                    cid: session.declare_publisher(
+                        c.out_key, encoding=zenoh.Encoding(c.encoding), **qos_for_key(c.out_key)
+                    )
+                    for cid, c in channels.items()
+                }
+                if opts.wait_matching_s > 0:
+                    self._wait_matching(publishers)
+                if opts.delay_s > 0:
+                    self._stop.wait(opts.delay_s)
+                self._publish(publishers, channels, report)
+                for publisher in publishers.values():
+                    publisher.undeclare()
+        finally:
+            sys.setswitchinterval(old_switch)
+        if self._read_error is not None:
+            raise self._read_error
+        late = np.asarray(self._lateness, dtype=np.float64) / 1e3
+        if late.size:
+            report.lateness_us_p50 = float(np.percentile(late, 50))
+            report.lateness_us_p99 = float(np.percentile(late, 99))
+            report.lateness_us_max = float(late.max())
+        report.rewritten = self.rewriter.rewritten
+        report.stopped = self._stop.is_set()
+        return report
+
+    def _publish(
+        self,
+        publishers: dict[int, zenoh.Publisher],
+        channels: dict[int, _Channel],
+        report: ReplayReport,
+    ) -> None:
+        rate = self.options.rate
+        items: queue.Queue = queue.Queue(maxsize=self.options.read_ahead)
+        reader = threading.Thread(
+            target=self._read_ahead, args=(items, channels), name="replay-read-ahead",
+            daemon=True,
+        )
+        reader.start()
+        current_pass = -1
+        pass_start = base = last_log = 0
+        count_in_pass = 0
+        lateness = self._lateness
+        try:
+            while not self._stop.is_set():
+                item = items.get()
+                if item is _END:
+                    break
+                pass_index, log_time, cid, data = item
+                if pass_index != current_pass:
+                    now = time.monotonic_ns()
+                    if current_pass < 0:
+                        pass_start = now
+                    else:
+                        span = last_log - base
+                        gap = span / max(count_in_pass - 1, 1)
+                        pass_start = pass_start + int((span + gap) / rate)
+                    current_pass, base, count_in_pass = pass_index, log_time, 0
+                    report.passes += 1
+                target = pass_start + int((log_time - base) / rate)
+                if not self._wait_until(target):
+                    break
+                lateness_ns = time.monotonic_ns() - target
+                publishers[cid].put(data)
+                if len(lateness) < _LATENESS_KEEP:
+                    lateness.append(lateness_ns)
+                last_log = log_time
+                count_in_pass += 1
+                report.published += 1
+        finally:
+            self._halt.set()
+            while reader.is_alive():
+                try:
+                    items.get_nowait()
+                except queue.Empty:
+                    reader.join(0.05)
