@@ -20,10 +20,16 @@ class ClockTick(StreamMessage):
 
 
 class ClockAck(StreamMessage):
-    """A participant has finished every cycle up to `sim_time_ns`."""
+    """A participant has finished every cycle up to `sim_time_ns`.
+
+    `published` maps each key the participant publishes on to its last sequence number, so
+    the driver can wait until those samples arrived too (Zenoh does not order samples of
+    different keys against each other).
+    """
 
     SCHEMA: ClassVar[str] = "pleura.ClockAck"
     VERSION: ClassVar[str] = "1.0"
 
     site: str
     sim_time_ns: int = Field(ge=0)
+    published: dict[str, int] = Field(default_factory=dict)

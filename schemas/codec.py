@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from typing import Any, TypeVar
 
-import ormsgpack
 import numpy as np
+import ormsgpack
 from pydantic import BaseModel, ValidationError
 
 from schemas import errors
@@ -49,7 +49,17 @@ def to_dict(message: Message) -> dict[str, Any]:
 
 
 def encode(message: Message) -> bytes:
-    return ormsgpack.packb(to_dict(message))
+    return ormsgpack.packb(to_dict(message), option=ormsgpack.OPT_SERIALIZE_NUMPY)
+
+
+def encode_fields(cls: type[Message], fields: dict[str, Any]) -> bytes:
+    """Encode a flat message straight from its fields, without building the model.
+
+    The 1 kHz publishers use this; receivers validate every payload anyway.
+    """
+    fields[SCHEMA_FIELD] = cls.SCHEMA
+    fields[VERSION_FIELD] = cls.VERSION
+    return ormsgpack.packb(fields, option=ormsgpack.OPT_SERIALIZE_NUMPY)
 
 
 def peek_schema(payload: bytes | bytearray | memoryview) -> tuple[str, str]:
@@ -64,35 +74,42 @@ def _unpack(payload: bytes | bytearray | memoryview) -> dict[str, Any]:
     except Exception as exc:  # any failure to unpack means the bytes are not msgpack
         raise errors.MalformedPayload(f"not a msgpack payload: {exc}") from None
     if not isinstance(fields, dict):
-        raise errors.MalformedPayload(
-            f"payload is a msgpack {type(fields).__name__}, not a map"
-        )
+        raise errors.MalformedPayload(f"payload is a msgpack {type(fields).__name__}, not a map")
     return fields
 
 
-def decode(
-    payload: bytes | bytearray | memoryview, expected: type[M] | None = None
-) -> M | Message:
-    """Decode and validate a payload; raise the specific `PayloadError` on failure."""
-    fields = _unpack(payload)
-    name = fields.pop(SCHEMA_FIELD, None)
-    version = fields.pop(VERSION_FIELD, None)
+_RESOLVED: dict[tuple[str, str], type[Message]] = {}
+
+
+def _resolve(name: Any, version: Any) -> type[Message]:
+    """The class for (schema, version), with the specific error when there is none."""
     if not isinstance(name, str) or not name:
         raise errors.UnknownSchema("payload names no schema (field _schema)")
     cls = schema_class(name)
     if cls is None:
         raise errors.UnknownSchema(f"unknown schema {name!r}", schema=name)
-    if expected is not None and cls is not expected:
-        raise errors.UnexpectedSchema(
-            f"expected {expected.SCHEMA}, got {name}", schema=name
-        )
-    major = _major(version, name)
-    if major > cls.major():
+    if _major(version, name) > cls.major():
         raise errors.NewerMajorVersion(
             f"{name} version {version} is newer than supported {cls.VERSION}", schema=name
         )
+    if isinstance(version, str):
+        _RESOLVED[(name, version)] = cls
+    return cls
+
+
+def decode(payload: bytes | bytearray | memoryview, expected: type[M] | None = None) -> M | Message:
+    """Decode and validate a payload; raise the specific `PayloadError` on failure."""
+    fields = _unpack(payload)
+    name = fields.pop(SCHEMA_FIELD, None)
+    version = fields.pop(VERSION_FIELD, None)
     try:
-        return cls.model_validate(fields)
+        cls = _RESOLVED.get((name, version)) or _resolve(name, version)
+    except TypeError:  # unhashable schema name or version
+        cls = _resolve(name, version)
+    if expected is not None and cls is not expected:
+        raise errors.UnexpectedSchema(f"expected {expected.SCHEMA}, got {name}", schema=name)
+    try:
+        return cls.__pydantic_validator__.validate_python(fields)
     except ValidationError as exc:
         raise _specific(exc, name) from None
 

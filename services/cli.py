@@ -17,6 +17,7 @@ VERB_MODULES = [
     "services.anatomy.cli",
     "services.recorder.cli",
     "services.site.cli",
+    "services.router.cli",
     "services.bench.cli",
 ]
 

@@ -1,20 +1,35 @@
 """Run-time control of a site's injected network model through a queryable.
 
-A get with no payload returns the site's NetworkSettings; a get whose payload is an encoded
-NetworkSettings (or a JSON list of LatencyRule objects) replaces the rules, republishes the
-settings and returns them, so a delay sweep needs no restart.
+Server side (`answer_network_query`, declared by every Site on
+`pleura/{session}/net/{site}/control`): a get with no payload returns the site's
+NetworkSettings; a get whose payload is an encoded NetworkSettings, a JSON list of
+LatencyRule objects or a JSON object `{"rules": [...]}` replaces the rules (the next sample
+sees them), republishes the settings on `.../net/{site}/settings` (so recordings carry every
+change) and returns them. A delay sweep therefore needs no restart.
+
+Client side (`get_network_settings`, `set_network_rules`): what `pleura net get|set`, tests
+and benchmarks call.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import time
 from typing import TYPE_CHECKING
 
 import zenoh
 from pydantic import TypeAdapter, ValidationError
 
-from schemas import LatencyRule, NetworkSettings, PayloadError, decode, encode, encoding_for
+from schemas import (
+    LatencyRule,
+    NetworkSettings,
+    PayloadError,
+    SessionKeys,
+    decode,
+    encode,
+    encoding_for,
+)
 
 if TYPE_CHECKING:
     from services.site.site import Site
@@ -22,6 +37,10 @@ if TYPE_CHECKING:
 log = logging.getLogger("pleura.net")
 
 _RULES = TypeAdapter(list[LatencyRule])
+
+
+class NetworkControlError(RuntimeError):
+    """A site refused the rules, or no site answered."""
 
 
 def parse_rules(payload: bytes) -> list[LatencyRule]:
@@ -34,6 +53,10 @@ def parse_rules(payload: bytes) -> list[LatencyRule]:
         return _RULES.validate_python(data)
     settings = decode(payload, NetworkSettings)
     return list(settings.rules)  # type: ignore[attr-defined]
+
+
+def rules_payload(rules: list[LatencyRule]) -> bytes:
+    return json.dumps({"rules": [r.model_dump(mode="json") for r in rules]}).encode()
 
 
 def answer_network_query(site: Site, query: zenoh.Query) -> None:
@@ -52,3 +75,51 @@ def answer_network_query(site: Site, query: zenoh.Query) -> None:
         encode(site.network_settings()),
         encoding=zenoh.Encoding(encoding_for(NetworkSettings)),
     )
+
+
+def _ask(
+    session: zenoh.Session,
+    session_name: str,
+    site: str,
+    payload: bytes | None,
+    timeout_s: float,
+) -> NetworkSettings:
+    """Query the site's control queryable, retrying until it answers or time runs out
+    (a fresh peer may need a moment before gossip connects it to the site)."""
+    key = SessionKeys(session_name).net_control(site)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        remaining = max(0.05, min(1.0, deadline - time.monotonic()))
+        kwargs = {"payload": payload} if payload is not None else {}
+        for reply in session.get(key, timeout=remaining, **kwargs):
+            if reply.ok is not None:
+                try:
+                    return decode(reply.ok.payload.to_bytes(), NetworkSettings)  # type: ignore[return-value]
+                except PayloadError as exc:
+                    raise NetworkControlError(f"{key}: unreadable reply: {exc}") from None
+            error = reply.err.payload.to_string() if reply.err is not None else "error"
+            raise NetworkControlError(f"{site} refused: {error}")
+        if time.monotonic() >= deadline:
+            raise NetworkControlError(
+                f"no site {site!r} of session {session_name!r} answered on {key} within "
+                f"{timeout_s:g} s (is it running? reachable through --connect?)"
+            )
+        time.sleep(0.1)
+
+
+def get_network_settings(
+    session: zenoh.Session, session_name: str, site: str, timeout_s: float = 3.0
+) -> NetworkSettings:
+    """The rules in force at `site`."""
+    return _ask(session, session_name, site, None, timeout_s)
+
+
+def set_network_rules(
+    session: zenoh.Session,
+    session_name: str,
+    site: str,
+    rules: list[LatencyRule],
+    timeout_s: float = 3.0,
+) -> NetworkSettings:
+    """Replace the rules of `site`; returns the settings it now has (in force on return)."""
+    return _ask(session, session_name, site, rules_payload(rules), timeout_s)

@@ -35,6 +35,9 @@ class SequenceTracker:
         self.reordered = 0
         self.new_epochs = 0
 
+    def last_seq(self, epoch: int) -> int:
+        return self._last.get(epoch, 0)
+
     def check(self, epoch: int, seq: int) -> SeqVerdict:
         self.received += 1
         last = self._last.get(epoch)

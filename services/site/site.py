@@ -11,6 +11,7 @@ and publishes link statistics once a second.
 from __future__ import annotations
 
 import logging
+import os
 import random
 import threading
 import time
@@ -36,14 +37,17 @@ from schemas import (
     encoding_for,
     expected_schema,
 )
+from schemas.codec import encode_fields
 from services import __version__
 from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
 from services.site.qos import StreamKind, publisher_qos
-from services.site.sequence_tracker import SeqVerdict, SequenceTracker
+from services.site.sequence_tracker import SequenceTracker, SeqVerdict
 from services.site.zenoh_config import TransportOptions, open_session
 
 log = logging.getLogger("pleura.site")
+
+VALIDATE_SEND = os.environ.get("PLEURA_VALIDATE_SEND", "") not in ("", "0")
 
 M = TypeVar("M", bound=Message)
 
@@ -53,7 +57,7 @@ def new_epoch() -> int:
     return random.SystemRandom().getrandbits(63)
 
 
-@dataclass
+@dataclass(slots=True)
 class Received(Generic[M]):
     """A validated message with where and when it arrived (after the network model)."""
 
@@ -107,6 +111,7 @@ class Publisher(Generic[M]):
         self.cls = cls
         self.kind = kind
         self.seq = 0
+        self._stream = issubclass(cls, StreamMessage)
         self._encoding = zenoh.Encoding(encoding_for(cls))
         self._publisher = site.session.declare_publisher(
             key, encoding=self._encoding, **publisher_qos(kind)
@@ -114,14 +119,29 @@ class Publisher(Generic[M]):
 
     def publish(self, **fields: Any) -> M:
         """Build (validated), stamp, encode and send a stream message; returns it."""
-        if issubclass(self.cls, StreamMessage):
+        self._stamp(fields)
+        message = self.cls(**fields)
+        self.put(message)
+        return message
+
+    def send(self, **fields: Any) -> None:
+        """The 1 kHz path: stamp and encode the fields without building the model.
+
+        Receivers validate every payload; set PLEURA_VALIDATE_SEND=1 (the tests do) to
+        validate on the sending side too and catch a sender's bug where it happens.
+        """
+        if VALIDATE_SEND or self.cls.HAS_BULK:
+            self.publish(**fields)
+            return
+        self._stamp(fields)
+        self.put_bytes(encode_fields(self.cls, fields))
+
+    def _stamp(self, fields: dict[str, Any]) -> None:
+        if self._stream:
             self.seq += 1
             fields["epoch"] = self.site.epoch
             fields["seq"] = self.seq
             fields["send_time_ns"] = time.monotonic_ns()
-        message = self.cls(**fields)
-        self.put(message)
-        return message
 
     def put(self, message: M) -> None:
         payload = encode(message)
@@ -157,6 +177,8 @@ class Subscription(Generic[M]):
         self._queue: deque[Received[M]] = deque(maxlen=maxlen)
         self._latest: Received[M] | None = None
         self.overflowed = 0
+        self.handler_errors = 0
+        self.closed = False
         self._subscriber = site.session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -173,6 +195,8 @@ class Subscription(Generic[M]):
         return counters
 
     def _deliver(self, key: str, payload: bytes) -> None:
+        if self.closed:
+            return
         recv_ns = time.monotonic_ns()
         counters = self._counters(key)
         try:
@@ -193,7 +217,9 @@ class Subscription(Generic[M]):
             try:
                 self.handler(received)
             except Exception:  # a handler bug must not kill the delivery thread
-                log.exception("handler for %s failed", key)
+                self.handler_errors += 1
+                if self.handler_errors <= 3 or self.handler_errors % 1000 == 0:
+                    log.exception("handler for %s failed (#%d)", key, self.handler_errors)
         else:
             if len(self._queue) == self._queue.maxlen:
                 self.overflowed += 1
@@ -240,6 +266,7 @@ class Site:
         self.stats_period_s = stats_period_s
         self.session: zenoh.Session = None  # type: ignore[assignment]
         self._counters: list[StreamCounters] = []
+        self._counters_by_key: dict[str, list[StreamCounters]] = {}
         self._publishers: dict[tuple[str, str], Publisher[Any]] = {}
         self._subscriptions: list[Subscription[Any]] = []
         self._declared: list[Any] = []
@@ -269,11 +296,19 @@ class Site:
         return self
 
     def close(self) -> None:
+        """Stop statistics, undeclare subscriptions (no callback runs after this), close."""
         self._stop.set()
         if self._stats_thread is not None:
             self._stats_thread.join(timeout=2.0)
+        for subscription in self._subscriptions:
+            subscription.closed = True
         self.injector.close()
         if self.session is not None and not self.session.is_closed():
+            for subscription in self._subscriptions:
+                try:
+                    subscription.undeclare()
+                except zenoh.ZError:
+                    pass
             self.session.close()
 
     def __enter__(self) -> Site:
@@ -329,7 +364,9 @@ class Site:
         def answer(query: zenoh.Query) -> None:
             message = current()
             if message is not None:
-                query.reply(key, encode(message), encoding=zenoh.Encoding(encoding_for(type(message))))
+                query.reply(
+                    key, encode(message), encoding=zenoh.Encoding(encoding_for(type(message)))
+                )
 
         self._declared.append(self.session.declare_queryable(key, answer))
 
@@ -379,6 +416,18 @@ class Site:
 
     def _register_counters(self, counters: StreamCounters) -> None:
         self._counters.append(counters)
+        self._counters_by_key.setdefault(counters.key, []).append(counters)
+
+    def received_seq(self, key: str, epoch: int) -> int | None:
+        """Last sequence number received on `key` from sender `epoch` (None: not subscribed)."""
+        found = self._counters_by_key.get(key)
+        if not found:
+            return None
+        return max(c.sequence.last_seq(epoch) for c in found)
+
+    def published_seqs(self) -> dict[str, int]:
+        """Last sequence number sent on each of this site's stream keys."""
+        return {key: p.seq for (key, _), p in self._publishers.items() if p.seq}
 
     def statistics(self) -> LinkStatistics:
         extra = self.extra_statistics() if self.extra_statistics else {}
@@ -401,8 +450,13 @@ class Site:
         while not self._stop.wait(self.stats_period_s):
             try:
                 stats = self.statistics()
-                publisher.publish(**{k: v for k, v in stats.__dict__.items()
-                                     if k not in ("epoch", "seq", "send_time_ns")})
+                publisher.publish(
+                    **{
+                        k: v
+                        for k, v in stats.__dict__.items()
+                        if k not in ("epoch", "seq", "send_time_ns")
+                    }
+                )
             except Exception:  # statistics must never take a site down
                 log.exception("link statistics failed")
 

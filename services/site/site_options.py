@@ -25,6 +25,12 @@ def add_site_arguments(parser: argparse.ArgumentParser, site: str) -> None:
         "--connect", action="append", default=[], metavar="ENDPOINT", help="e.g. tcp/10.0.0.2:7447"
     )
     group.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    group.add_argument(
+        "--clock",
+        choices=["wall", "lockstep"],
+        default="wall",
+        help="wall: real time; lockstep: the follower's simulation time drives the sites",
+    )
 
 
 def transport_from_args(args: argparse.Namespace, site: str) -> TransportOptions:
@@ -35,3 +41,22 @@ def transport_from_args(args: argparse.Namespace, site: str) -> TransportOptions
     options.listen = list(args.listen)
     options.connect = list(args.connect)
     return options
+
+
+def clock_from_args(args: argparse.Namespace, participants: list[str] | None = None):
+    """The site's clock; `participants` makes this site the lockstep driver."""
+    from services.site.clock import WallClock
+    from services.site.lockstep import LockstepDriver, LockstepParticipant
+
+    if args.clock == "wall":
+        return WallClock()
+    if participants is not None:
+        return LockstepDriver(participants, period_ns=1_000_000)
+    return LockstepParticipant()
+
+
+def attach_clock(clock, site) -> None:
+    """Lockstep clocks talk over the site's session once it is open."""
+    attach = getattr(clock, "attach", None)
+    if attach is not None:
+        attach(site)

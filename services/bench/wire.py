@@ -1,0 +1,159 @@
+"""`pleura bench wire`: what pleura's transport adds to a raw Zenoh round trip.
+
+Two processes ping-pong at 1 kHz. Even cycles send a raw eclipse-zenoh ping (bytes of the
+same size as the encoded LeaderCommand, echoed as bytes of the size of an encoded
+FollowerState); odd cycles send a LeaderCommand through pleura's `Site` (validate, encode,
+network layer at zero delay, decode, sequence check) answered from the receive callback with
+a FollowerState. Both use identical QoS. Times are taken in the receive callback. The added
+latency is the difference of the two distributions' percentiles in the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import time
+
+import numpy as np
+import zenoh
+
+from schemas import FollowerState, LeaderCommand, encode
+from services.site.qos import StreamKind, publisher_qos
+from services.site.rate_loop import FixedRateLoop
+from services.site.site import Received, Site
+from services.site.zenoh_config import TransportOptions
+
+SESSION = "benchwire"
+RAW_PING = "bench/raw/ping"
+RAW_PONG = "bench/raw/pong"
+IDENTITY = (1.0, 0.0, 0.0, 0.0)
+
+
+def _command_fields() -> dict[str, object]:
+    return {"position": (0.55, 0.01, 0.42), "orientation": IDENTITY, "engaged": True}
+
+
+def _state_fields(cmd: LeaderCommand) -> dict[str, object]:
+    q = [0.1, -0.2, 0.3, -1.2, 0.05, 0.9, 0.0]
+    return {
+        "echo_epoch": cmd.epoch,
+        "echo_seq": cmd.seq,
+        "echo_send_time_ns": cmd.send_time_ns,
+        "q": q,
+        "dq": q,
+        "tau": q,
+        "tcp_position": cmd.position,
+        "tcp_orientation": cmd.orientation,
+        "wrench": (0.1, 0.2, 3.0, 0.0, 0.0, 0.0),
+        "reference_position": cmd.position,
+        "reference_orientation": cmd.orientation,
+        "constrained_position": cmd.position,
+        "constrained_orientation": cmd.orientation,
+        "mode": "engaged",
+        "link_quality": "excellent",
+    }
+
+
+def payload_sizes() -> tuple[int, int]:
+    cmd = LeaderCommand(epoch=2**62, seq=10**6, send_time_ns=10**15, **_command_fields())
+    state = FollowerState(epoch=2**62, seq=10**6, send_time_ns=10**15, **_state_fields(cmd))
+    return len(encode(cmd)), len(encode(state))
+
+
+def _ponger(port: int, ready: mp.Event, done: mp.Event) -> None:
+    _, pong_size = payload_sizes()
+    options = TransportOptions(listen=[f"tcp/127.0.0.1:{port}"])
+    with Site("follower", SESSION, options, stats_period_s=0) as site:
+        raw_pub = site.session.declare_publisher(RAW_PONG, **publisher_qos(StreamKind.CONTROL))
+        pad = bytes(pong_size - 8)
+
+        def on_raw(sample: zenoh.Sample) -> None:
+            raw_pub.put(sample.payload.to_bytes()[:8] + pad)
+
+        site.session.declare_subscriber(RAW_PING, on_raw)
+        state_pub = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
+
+        def on_cmd(received: Received[LeaderCommand]) -> None:
+            state_pub.send(**_state_fields(received.message))
+
+        site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
+        ready.set()
+        done.wait()
+
+
+def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> dict[str, float]:
+    ctx = mp.get_context("spawn")  # Zenoh sessions must be opened after any fork
+    ready, done = ctx.Event(), ctx.Event()
+    child = ctx.Process(target=_ponger, args=(port, ready, done), daemon=True)
+    child.start()
+    if not ready.wait(30):
+        raise RuntimeError("bench wire: ponger did not start")
+    ping_size, _ = payload_sizes()
+    cycles = int(seconds * rate_hz)
+    raw_sent: dict[int, int] = {}
+    raw_rtt: list[float] = []
+    pleura_rtt: list[float] = []
+    pleura_sent = 0
+    options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
+    try:
+        with Site("leader", SESSION, options, stats_period_s=0) as site:
+            raw_pub = site.session.declare_publisher(RAW_PING, **publisher_qos(StreamKind.CONTROL))
+
+            def on_raw(sample: zenoh.Sample) -> None:
+                now = time.monotonic_ns()
+                seq = int.from_bytes(sample.payload.to_bytes()[:8], "little")
+                sent = raw_sent.pop(seq, None)
+                if sent is not None:
+                    raw_rtt.append((now - sent) / 1e3)
+
+            def on_state(received: Received[FollowerState]) -> None:
+                pleura_rtt.append((received.recv_ns - received.message.echo_send_time_ns) / 1e3)
+
+            site.session.declare_subscriber(RAW_PONG, on_raw)
+            site.subscribe(site.keys.follower_state, FollowerState, on_state)
+            cmd_pub = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
+            time.sleep(1.0)  # let the peers connect and declarations propagate
+            pad = bytes(ping_size - 8)
+            fields = _command_fields()
+
+            def cycle(k: int, deadline_ns: int) -> None:
+                nonlocal pleura_sent
+                if k % 2 == 0:
+                    raw_sent[k] = time.monotonic_ns()
+                    raw_pub.put(k.to_bytes(8, "little") + pad)
+                else:
+                    cmd_pub.send(**fields)
+                    pleura_sent += 1
+
+            loop = FixedRateLoop(int(1e9 / rate_hz), site.clock)
+            stats = loop.run(cycle, max_cycles=cycles)
+            time.sleep(0.5)  # last pongs
+    finally:
+        done.set()
+        child.join(timeout=10)
+    raw = np.asarray(raw_rtt)
+    ple = np.asarray(pleura_rtt)
+    raw_p50, raw_p99 = np.percentile(raw, [50, 99]) if raw.size else (np.nan, np.nan)
+    ple_p50, ple_p99 = np.percentile(ple, [50, 99]) if ple.size else (np.nan, np.nan)
+    raw_expected = (cycles + 1) // 2
+    lost = (raw_expected - raw.size) + (pleura_sent - ple.size)
+    result = {
+        "raw_rtt_us_p50": round(float(raw_p50), 1),
+        "raw_rtt_us_p99": round(float(raw_p99), 1),
+        "pleura_rtt_us_p50": round(float(ple_p50), 1),
+        "pleura_rtt_us_p99": round(float(ple_p99), 1),
+        "added_us_p50": round(float(ple_p50 - raw_p50), 1),
+        "added_us_p99": round(float(ple_p99 - raw_p99), 1),
+        "lost": int(lost),
+        "deadline_miss_pct": round(stats.miss_pct, 4),
+    }
+    print(
+        f"wire: {cycles} cycles at {rate_hz:.0f} Hz, payloads {payload_sizes()} B\n"
+        f"  raw    RTT p50 {raw_p50:7.1f} µs  p99 {raw_p99:7.1f} µs  ({raw.size} pongs)\n"
+        f"  pleura RTT p50 {ple_p50:7.1f} µs  p99 {ple_p99:7.1f} µs  ({ple.size} pongs)\n"
+        f"  added       p50 {result['added_us_p50']:7.1f} µs"
+        f"  p99 {result['added_us_p99']:7.1f} µs\n"
+        f"  loop lateness p99 {stats.lateness_us_p99:.0f} µs, misses {stats.miss_pct:.3f} %"
+    )
+    print(json.dumps(result))
+    return result

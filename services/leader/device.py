@@ -1,0 +1,38 @@
+"""The leader device interface: pose and buttons in, wrench out, at 1 kHz.
+
+One module per device kind (scripted, virtual operator, replay, browser, a real haptic
+device): each implements `LeaderDevice`. A real haptic device driver reads its pose and
+buttons in `read` and commands its motors in `render`; nothing else in the leader changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class DeviceReading:
+    """Reference TCP pose in the robot base frame (after workspace mapping) and buttons."""
+
+    position: Vec3
+    orientation: Quat
+    engaged: bool
+    buttons: int = 0
+
+
+class LeaderDevice(Protocol):
+    name: str
+
+    def read(self, t_ns: int) -> DeviceReading:
+        """The device state at time `t_ns` of the site's clock."""
+        ...
+
+    def render(self, wrench: tuple[float, ...], t_ns: int) -> None:
+        """Apply a wrench (force N, torque N·m, base frame) to the operator's hand."""
+        ...
+
+    def close(self) -> None: ...

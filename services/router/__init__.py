@@ -1,0 +1,1 @@
+"""A Zenoh router for multi-machine set-ups."""

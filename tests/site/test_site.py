@@ -1,0 +1,194 @@
+"""Two real sites over loopback Zenoh: delivery, validation, sequence checks, late joiners."""
+
+from __future__ import annotations
+
+import time
+
+import ormsgpack
+import zenoh
+from pleura_testing import wait_for
+
+import schemas as s
+from schemas.codec import to_dict
+from services.site.site import Site
+
+POSE = {"position": (0.5, 0.0, 0.4), "orientation": (1.0, 0.0, 0.0, 0.0)}
+
+
+def _connected(a: Site, b: Site) -> bool:
+    return wait_for(lambda: len(a.session.info.peers_zid()) > 0, 5.0)
+
+
+def test_messages_flow_with_stamps(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with (
+        Site("follower", "t", hub, stats_period_s=0) as f,
+        Site("leader", "t", peer, stats_period_s=0) as ld,
+    ):
+        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
+        assert _connected(f, ld)
+        pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+        time.sleep(0.3)
+        before = time.monotonic_ns()
+        for _ in range(50):
+            pub.send(**POSE, engaged=True)
+            time.sleep(0.001)
+        assert wait_for(lambda: len(sub._queue) == 50)
+        got = sub.drain()
+        assert [r.message.seq for r in got] == list(range(1, 51))
+        assert {r.message.epoch for r in got} == {ld.epoch}
+        assert all(r.message.send_time_ns >= before for r in got)
+        assert got[0].verdict.name == "NEW_EPOCH" and got[1].verdict.name == "IN_ORDER"
+        assert all(r.recv_ns >= r.message.send_time_ns for r in got)  # same machine, same clock
+
+
+def test_bad_payloads_are_counted_by_reason_and_the_site_keeps_serving(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with (
+        Site("follower", "t", hub, stats_period_s=0) as f,
+        Site("leader", "t", peer, stats_period_s=0) as ld,
+    ):
+        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
+        assert _connected(f, ld)
+        time.sleep(0.3)
+        key = ld.keys.leader_cmd
+        good = to_dict(s.LeaderCommand(epoch=9, seq=1, send_time_ns=1, **POSE))
+
+        def variant(**change):
+            fields = dict(good)
+            fields.update(change)
+            return ormsgpack.packb({k: v for k, v in fields.items() if v is not ...})
+
+        bad = {
+            "malformed": b"\xc1 nope",
+            "unknown_schema": variant(_schema="pleura.Nope"),
+            "newer_major_version": variant(_v="9.0"),
+            "missing_field": variant(position=...),
+            "wrong_type": variant(engaged="sure"),
+            "wrong_shape": variant(position=[1.0, 2.0]),
+            "non_finite": variant(orientation=[float("nan"), 0.0, 0.0, 1.0]),
+            "unexpected_schema": s.encode(s.EStop(epoch=1, seq=1, send_time_ns=1, engaged=True)),
+        }
+        for payload in bad.values():
+            ld.session.put(key, payload)
+        ld.session.put(key, ormsgpack.packb(good))
+        assert wait_for(lambda: len(sub._queue) == 1)
+        counters = sub.counters[key]
+        assert wait_for(lambda: sum(counters.invalid.values()) == len(bad))
+        assert dict(counters.invalid) == {reason: 1 for reason in bad}
+        assert sub.drain()[0].message.epoch == 9
+
+
+def test_new_epoch_accepted_true_reordering_dropped(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with Site("follower", "t", hub, stats_period_s=0) as f:
+        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
+        with Site("leader", "t", peer, stats_period_s=0) as ld:
+            assert _connected(f, ld)
+            time.sleep(0.3)
+            put = ld.session.put
+            key = ld.keys.leader_cmd
+
+            def cmd(epoch: int, seq: int) -> bytes:
+                return s.encode(s.LeaderCommand(epoch=epoch, seq=seq, send_time_ns=seq, **POSE))
+
+            for seq in (1, 2, 3, 5, 4, 5, 6):  # gap at 4, then 4 late (reordered), 5 repeated
+                put(key, cmd(100, seq))
+            for seq in (1, 2):  # a restarted sender: new epoch, seq starts again
+                put(key, cmd(200, seq))
+            assert wait_for(
+                lambda: sub.counters.get(key) and sub.counters[key].sequence.received == 9
+            )
+        got = [(r.message.epoch, r.message.seq) for r in sub.drain()]
+        assert got == [(100, 1), (100, 2), (100, 3), (100, 5), (100, 6), (200, 1), (200, 2)]
+        seq = sub.counters[key].sequence
+        assert (seq.reordered, seq.duplicates, seq.lost, seq.new_epochs) == (1, 1, 1, 2)
+
+
+def test_restarted_site_is_a_new_epoch(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with Site("follower", "t", hub, stats_period_s=0) as f:
+        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
+        epochs = []
+        for _ in range(2):
+            with Site("leader", "t", peer, stats_period_s=0) as ld:
+                assert _connected(f, ld)
+                time.sleep(0.3)
+                for _ in range(5):
+                    ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).send(**POSE)
+                epochs.append(ld.epoch)
+                assert wait_for(lambda: len(sub._queue) >= 5 * len(epochs))
+        got = sub.drain()
+        assert len(got) == 10 and epochs[0] != epochs[1]
+        assert [r.verdict.name for r in got].count("NEW_EPOCH") == 2
+        assert sub.counters[f.keys.leader_cmd].sequence.reordered == 0
+
+
+def test_late_joiner_gets_settings_liveliness_and_statistics(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with Site(
+        "follower", "t", hub, seed=7, parameters={"rate_hz": 1000.0}, stats_period_s=0.2
+    ) as f:
+        f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
+        time.sleep(0.3)
+        with Site("leader", "t", peer, stats_period_s=0) as ld:
+            assert _connected(f, ld)
+            stats = ld.subscribe(ld.keys.net_stats("follower"), s.LinkStatistics)
+            settings = ld.query_latest(ld.keys.settings_latest("follower"), s.SiteSettings)
+            assert settings is not None
+            assert settings.seed == 7 and settings.parameters == {"rate_hz": 1000.0}
+            assert settings.session == "t" and settings.site == "follower"
+            alive = [
+                str(r.ok.key_expr) for r in ld.session.liveliness().get("pleura/t/alive/*") if r.ok
+            ]
+            assert "pleura/t/alive/follower" in alive
+            assert wait_for(lambda: len(stats._queue) >= 2, 3.0)
+            assert stats.drain()[-1].message.site == "follower"
+
+
+def test_network_settings_queryable_reads_and_sets(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with (
+        Site("follower", "t", hub, stats_period_s=0) as f,
+        Site("leader", "t", peer, stats_period_s=0) as ld,
+    ):
+        assert _connected(f, ld)
+        time.sleep(0.3)
+        replies = list(ld.session.get(f.keys.net_control("follower"), timeout=2.0))
+        current = s.decode(replies[0].ok.payload.to_bytes(), s.NetworkSettings)
+        assert current.rules == []
+        rule = s.LatencyRule(key_expr="pleura/t/leader/cmd", delay_ms=0.0)
+        request = s.NetworkSettings(epoch=1, seq=1, send_time_ns=1, site="follower", rules=[rule])
+        replies = list(
+            ld.session.get(f.keys.net_control("follower"), payload=s.encode(request), timeout=2.0)
+        )
+        assert s.decode(replies[0].ok.payload.to_bytes(), s.NetworkSettings).rules == [rule]
+        assert f.injector.rules == [rule]
+        replies = list(
+            ld.session.get(
+                f.keys.net_control("follower"), payload=b'[{"delay_ms": -3}]', timeout=2.0
+            )
+        )
+        assert (
+            replies[0].err is not None
+            and "bad network settings" in replies[0].err.payload.to_string()
+        )
+        assert f.injector.rules == [rule]
+
+
+def test_zenoh_encoding_names_the_schema(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    seen: list[str] = []
+    with (
+        Site("follower", "t", hub, stats_period_s=0) as f,
+        Site("leader", "t", peer, stats_period_s=0) as ld,
+    ):
+        f.session.declare_subscriber(
+            f.keys.leader_cmd, lambda sample: seen.append(str(sample.encoding))
+        )
+        assert _connected(f, ld)
+        time.sleep(0.3)
+        ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).send(**POSE)
+        assert wait_for(lambda: bool(seen))
+    assert seen[0] == s.encoding_for(s.LeaderCommand)
+    assert isinstance(zenoh.Encoding(seen[0]), zenoh.Encoding)
