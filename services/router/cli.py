@@ -28,10 +28,8 @@ def run(args: argparse.Namespace) -> int:
     done = threading.Event()
     with open_session(options) as session:
         on_stop_signal(done.set)
-        print(
-            f"pleura router {session.zid()} listening on {session.info.locators() if hasattr(session.info, 'locators') else args.listen or 'config'}",
-            flush=True,
-        )
+        where = ", ".join(args.listen) or str(args.zenoh_config)
+        print(f"pleura router {session.zid()} running ({where}); Ctrl-C stops it", flush=True)
         while not done.wait(0.5):
             pass
     return 0
