@@ -35,6 +35,8 @@ class RobotDynamics:
     """Λ(q) = (J M⁻¹ Jᵀ)⁻¹, regularised near singularities."""
     task_inertia_sqrt: np.ndarray
     """B with Λ = B Bᵀ (B = L⁻ᵀ for J M⁻¹ Jᵀ = L Lᵀ), for double diagonalisation."""
+    task_inertia_inv_chol: np.ndarray
+    """L, lower Cholesky factor of J M⁻¹ Jᵀ (so B⁻¹ = Lᵀ)."""
 
 
 class RobotModel:
@@ -73,9 +75,8 @@ class RobotModel:
         model, data = self.model, self.data
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacement(model, data, self.tcp_frame_id)
-        jac = pin.getFrameJacobian(model, data, self.tcp_frame_id, self._frame)
+        # one call: forward kinematics, the frame's Jacobian and data.oMf[tcp]
+        jac = pin.computeFrameJacobian(model, data, q, self.tcp_frame_id, self._frame).copy()
         mass = pin.crba(model, data, q).copy()  # Pinocchio 4 fills both triangles
         nle = pin.nonLinearEffects(model, data, q, dq).copy()
         chol_m, info = lapack.dpotrf(mass, lower=1, clean=1)
@@ -103,6 +104,7 @@ class RobotModel:
             jac @ dq,
             sqrt_lambda @ chol_inv,
             sqrt_lambda,
+            chol,
         )
 
     def gravity(self, q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,177 @@
+"""Cartesian impedance control of the probe (paper, "Robot Interaction Control").
+
+    τ = Jᵀ F + (I − Jᵀ Λ J M⁻¹) τ₀ + C(q, q̇) q̇ + g(q),   F = K x̃ + D ẋ̃
+
+x̃ stacks the position error and the SO(3) orientation error log(R_ref Rᵀ) (an axis-angle
+vector in the base frame: no Euler angles, no singularity short of π). D comes from double
+diagonalisation of K and Λ(q) with damping factor ξ, so every closed-loop mode of
+Λ x̃̈ + D x̃̇ + K x̃ = W_ext is damped with ξ. τ₀ is a joint impedance toward the middle of the
+joint ranges (the paper's secondary task); the dynamically consistent projector keeps it
+from producing any TCP acceleration.
+
+Force limit: each of x, y, z of the commanded translational force is clipped to 10 N, as
+KUKA's `setMaxControlForce` limits the control force per Cartesian axis. We clip in the
+robot base frame by default because that is the frame of F_ee in FollowerState, of the
+operator's force feedback and of the ≤ 10 N per-axis safety requirement, so the bound holds
+by construction where it is checked; `force_limit_frame="tool"` clips in the TCP frame
+instead (KUKA's own choice: the impedance frame), which bounds the pressing force along the
+probe axis. Clipping applies to the whole translational command (spring + damper), so it
+also bounds transients. Joint torques are finally clipped to the URDF effort limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from services.follower.robot_model import RobotDynamics, RobotModel
+
+
+@dataclass(frozen=True)
+class ImpedanceParameters:
+    """Defaults are the paper's (Experiments section) unless marked."""
+
+    translational_stiffness: float = 1000.0
+    """N/m, each of x, y, z."""
+    rotational_stiffness: float = 30.0
+    """N·m/rad, about each axis."""
+    damping_ratio: float = 1.0
+    """ξ of the double diagonalisation."""
+    max_force_per_axis: float = 10.0
+    """N, each translational component of F."""
+    force_limit_frame: Literal["base", "tool"] = "base"
+    nullspace_stiffness: float = 10.0
+    """N·m/rad toward mid-range (ours: slow self-motion, ~0.5 Hz on the elbow)."""
+    nullspace_damping: float = 2.0
+    """N·m·s/rad (ours: small enough for explicit 1 kHz stepping of the light wrist)."""
+    torque_limit_scale: float = 1.0
+    """Fraction of the URDF effort limits the controller may command."""
+
+
+@dataclass(slots=True)
+class ControlOutput:
+    torque: np.ndarray
+    wrench_command: np.ndarray
+    """F = [force; moment] at the TCP, base frame, after the force limit."""
+    pose_error: np.ndarray
+    """x̃ = [p_ref − p; log(R_ref Rᵀ)], base frame."""
+    force_limited: bool
+    torque_limited: bool
+
+
+def orientation_error(reference_rotation: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """Axis-angle vector (base frame) that rotates `rotation` onto `reference_rotation`."""
+    return pin.log3(reference_rotation @ rotation.T)
+
+
+def double_diagonalisation_damping(
+    stiffness: np.ndarray, dynamics: RobotDynamics, damping_ratio: float
+) -> np.ndarray:
+    """D = 2ξ B √A Bᵀ with Λ = B Bᵀ and A = B⁻¹ K B⁻ᵀ (Albu-Schäffer et al., 2003).
+
+    In the coordinates y = Vᵀ Bᵀ x̃ (A = V W Vᵀ) the closed loop decouples into
+    ÿᵢ + 2ξ√wᵢ ẏᵢ + wᵢ yᵢ = 0: the natural frequencies √wᵢ are the generalised eigenvalues
+    of (K, Λ).
+    """
+    chol = dynamics.task_inertia_inv_chol  # B⁻¹ = Lᵀ
+    a = chol.T @ (stiffness[:, None] * chol)
+    w, v, info = lapack.dsyev(a)
+    if info != 0:
+        raise np.linalg.LinAlgError("eigen-decomposition of B⁻¹ K B⁻ᵀ failed")
+    bv = dynamics.task_inertia_sqrt @ v
+    return (2.0 * damping_ratio) * (bv * np.sqrt(np.maximum(w, 0.0))) @ bv.T
+
+
+def modal_frequencies(stiffness: np.ndarray, dynamics: RobotDynamics) -> np.ndarray:
+    """Undamped closed-loop natural frequencies (rad/s) at this configuration."""
+    chol = dynamics.task_inertia_inv_chol
+    w = np.linalg.eigvalsh(chol.T @ (stiffness[:, None] * chol))
+    return np.sqrt(np.maximum(w, 0.0))
+
+
+class CartesianImpedanceController:
+    """The paper's control law over a `RobotDynamics` snapshot; stateless per cycle."""
+
+    def __init__(
+        self,
+        tau_limit: np.ndarray,
+        nullspace_target: np.ndarray,
+        parameters: ImpedanceParameters | None = None,
+    ) -> None:
+        self.parameters = parameters or ImpedanceParameters()
+        p = self.parameters
+        self.stiffness = np.array([p.translational_stiffness] * 3 + [p.rotational_stiffness] * 3)
+        self.tau_limit = p.torque_limit_scale * np.asarray(tau_limit, float)
+        self.nullspace_target = np.asarray(nullspace_target, float).copy()
+        self._neg_tau_limit = -self.tau_limit
+        self._sqrt_stiffness_col = np.sqrt(self.stiffness)[:, None]
+        self._two_xi = 2.0 * p.damping_ratio
+        self._kn = p.nullspace_stiffness
+        self._dn = p.nullspace_damping
+
+    @classmethod
+    def for_model(
+        cls, model: RobotModel, parameters: ImpedanceParameters | None = None
+    ) -> CartesianImpedanceController:
+        """Torque limits and mid-range null-space target from a `RobotModel`."""
+        return cls(model.tau_limit, model.q_middle, parameters)
+
+    def compute(
+        self,
+        dynamics: RobotDynamics,
+        reference_position: np.ndarray,
+        reference_rotation: np.ndarray,
+        reference_twist: np.ndarray | None = None,
+    ) -> ControlOutput:
+        """Joint torques for one cycle. `reference_twist` (base frame, [v; ω]) defaults to 0.
+
+        Written for few numpy calls (each costs 1–3 µs here): D is never formed, D ẋ̃ is
+        applied as 2ξ (B V √W)(B V)ᵀ ẋ̃, and Jᵀ is applied once to F − Λ J M⁻¹ τ₀.
+        """
+        error = np.concatenate(
+            (
+                reference_position - dynamics.tcp_position,
+                pin.log3(reference_rotation @ dynamics.tcp_rotation.T),
+            )
+        )
+        error_rate = -dynamics.tcp_twist
+        if reference_twist is not None:
+            error_rate += reference_twist
+        scaled = self._sqrt_stiffness_col * dynamics.task_inertia_inv_chol
+        w, v, info = lapack.dsyev(scaled.T @ scaled)  # A = B⁻¹ K B⁻ᵀ
+        if info != 0:
+            raise np.linalg.LinAlgError("eigen-decomposition of B⁻¹ K B⁻ᵀ failed")
+        bv = dynamics.task_inertia_sqrt @ v
+        wrench = self.stiffness * error + (bv * (self._two_xi * np.sqrt(np.abs(w)))) @ (
+            error_rate @ bv
+        )
+        force_limited = self._limit_force(wrench, dynamics.tcp_rotation)
+        tau0 = self._kn * (self.nullspace_target - dynamics.q) - self._dn * dynamics.dq
+        # Jᵀ F + (I − Jᵀ Λ J M⁻¹) τ₀ = Jᵀ (F − Λ J M⁻¹ τ₀) + τ₀
+        task = wrench - dynamics.task_inertia @ (
+            dynamics.jacobian @ (dynamics.mass_matrix_inv @ tau0)
+        )
+        tau = task @ dynamics.jacobian + tau0 + dynamics.nonlinear_effects
+        clipped = np.minimum(np.maximum(tau, self._neg_tau_limit), self.tau_limit)
+        torque_limited = bool((clipped != tau).any())
+        return ControlOutput(clipped, wrench, error, force_limited, torque_limited)
+
+    def _limit_force(self, wrench: np.ndarray, rotation: np.ndarray) -> bool:
+        """Clip each translational component to the limit, in the configured frame."""
+        limit = self.parameters.max_force_per_axis
+        if self.parameters.force_limit_frame == "tool":
+            local = wrench[:3] @ rotation  # Rᵀ f
+            fx, fy, fz = local.tolist()
+            if max(abs(fx), abs(fy), abs(fz)) <= limit:
+                return False
+            wrench[:3] = rotation @ np.minimum(np.maximum(local, -limit), limit)
+            return True
+        fx, fy, fz = wrench[:3].tolist()
+        if max(abs(fx), abs(fy), abs(fz)) <= limit:
+            return False
+        wrench[:3] = np.minimum(np.maximum(wrench[:3], -limit), limit)
+        return True
