@@ -1,0 +1,165 @@
+"""Run-time rule changes through the control queryable between real Zenoh sessions.
+
+A leader Site publishes LeaderCommand at 1 kHz over loopback; the follower Site's inbound
+rule is changed with `pleura net set` (the real CLI code, in its own Zenoh session) and the
+measured one-way delay (same machine, CLOCK_MONOTONIC on both ends) follows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+from pleura_testing import wait_for
+
+from schemas import LatencyRule, LeaderCommand, NetworkSettings
+from services.site import cli as net_cli
+from services.site.network_control import (
+    NetworkControlError,
+    get_network_settings,
+    set_network_rules,
+)
+from services.site.rate_loop import FixedRateLoop
+from services.site.site import Received, Site
+
+SESSION = "nettest"
+
+
+def pleura_net(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="pleura")
+    net_cli.register(parser.add_subparsers(dest="verb"))
+    args = parser.parse_args(["net", *argv])
+    return args.run(args)
+
+
+@pytest.fixture
+def link(hub_and_peer):
+    hub, peer = hub_and_peer
+    follower = Site("follower", SESSION, hub, stats_period_s=0).open()
+    leader = Site("leader", SESSION, peer, stats_period_s=0).open()
+    samples: list[tuple[int, int]] = []
+
+    def on_cmd(received: Received[LeaderCommand]) -> None:
+        samples.append((received.message.send_time_ns, received.recv_ns))
+
+    follower.subscribe(follower.keys.leader_cmd, LeaderCommand, on_cmd)
+    publisher = leader.publisher(leader.keys.leader_cmd, LeaderCommand)
+    loop = FixedRateLoop(1_000_000)
+
+    def body(cycle: int, deadline_ns: int) -> None:
+        publisher.publish(position=(0.1, 0.0, 0.3), orientation=(1.0, 0.0, 0.0, 0.0))
+
+    sender = threading.Thread(target=loop.run, args=(body,), daemon=True)
+    sender.start()
+    try:
+        assert wait_for(lambda: len(samples) > 50, 5.0), "no samples over loopback"
+        yield follower, leader, samples, hub.listen[0]
+    finally:
+        loop.stop()
+        sender.join(2.0)
+        leader.close()
+        follower.close()
+
+
+def one_way_ms(samples: list[tuple[int, int]], since_ns: int, seconds: float) -> np.ndarray:
+    """One-way delays (ms) of the samples sent in [since, since + seconds)."""
+    end = since_ns + int(seconds * 1e9)
+    wait_for(lambda: bool(samples) and samples[-1][0] >= end, seconds + 2.0)
+    return np.array([(r - s) / 1e6 for s, r in list(samples) if since_ns <= s < end])
+
+
+def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
+    follower, leader, samples, endpoint = link
+    base = one_way_ms(samples, time.monotonic_ns(), 0.5)
+    assert len(base) > 400
+    assert np.median(base) < 2.0
+
+    # `pleura net set` from a third session: follower's inbound delay 20 ms.
+    rc = pleura_net(
+        "set",
+        "--session",
+        SESSION,
+        "--site",
+        "follower",
+        "--connect",
+        endpoint,
+        "--delay",
+        "20ms",
+        "--net-keys",
+        "pleura/*/leader/cmd",
+        "--json",
+    )
+    assert rc == 0
+    t_set = time.monotonic_ns()
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert printed["site"] == "follower" and printed["rules"][0]["delay_ms"] == 20.0
+    assert follower.injector.rule_for(follower.keys.leader_cmd, "in").delay_ms == 20.0
+    d20 = one_way_ms(samples, t_set + 5_000_000, 1.0)
+    assert len(d20) > 900  # no loss
+    assert np.median(d20) == pytest.approx(20.0, abs=0.5)
+    assert np.percentile(np.abs(d20 - 20.0), 99) < 2.0
+
+    # Sweep on without restart, from the leader's own session: 50 ms.
+    settings = set_network_rules(
+        leader.session, SESSION, "follower", [LatencyRule(key_expr="pleura/**", delay_ms=50.0)]
+    )
+    t_set = time.monotonic_ns()
+    assert settings.rules[0].delay_ms == 50.0
+    d50 = one_way_ms(samples, t_set + 5_000_000, 1.0)
+    assert np.median(d50) == pytest.approx(50.0, abs=0.5)
+    assert np.percentile(np.abs(d50 - 50.0), 99) < 2.0
+    seqs_in_order = follower._subscriptions[0].counters[follower.keys.leader_cmd].sequence
+    assert seqs_in_order.reordered == 0 and seqs_in_order.lost == 0
+
+    # `pleura net get` reads it back; --clear removes it and the delay is gone again.
+    assert pleura_net("get", "--session", SESSION, "--site", "follower", "--connect", endpoint) == 0
+    out = capsys.readouterr().out
+    assert "delay 50 ms" in out
+    assert (
+        pleura_net(
+            "set", "--session", SESSION, "--site", "follower", "--connect", endpoint, "--clear"
+        )
+        == 0
+    )
+    t_set = time.monotonic_ns()
+    after = one_way_ms(samples, t_set + 100_000_000, 0.5)  # past the 50 ms backlog
+    assert np.median(after) < 2.0
+    assert get_network_settings(leader.session, SESSION, "follower").rules == []
+
+
+def test_settings_are_published_when_changed(link):
+    _follower, leader, _samples, _ = link
+    seen: list[NetworkSettings] = []
+    leader.subscribe(
+        leader.keys.net_settings("follower"), NetworkSettings, lambda r: seen.append(r.message)
+    )
+    time.sleep(0.2)
+    set_network_rules(leader.session, SESSION, "follower", [LatencyRule(delay_ms=3.0)])
+    assert wait_for(lambda: any(s.rules and s.rules[0].delay_ms == 3.0 for s in seen), 3.0)
+
+
+def test_bad_rules_are_refused_and_unknown_sites_time_out(link):
+    follower, leader, _samples, endpoint = link
+    with pytest.raises(NetworkControlError, match="refused"):
+        set_network_rules(
+            leader.session, SESSION, "follower", [LatencyRule(key_expr="pleura//bad")]
+        )
+    assert follower.injector.rules == []
+    with pytest.raises(NetworkControlError, match="no site 'nobody'"):
+        get_network_settings(leader.session, SESSION, "nobody", timeout_s=0.5)
+    with pytest.raises(ValueError, match="--delay"):
+        pleura_net(
+            "set",
+            "--session",
+            SESSION,
+            "--site",
+            "follower",
+            "--connect",
+            endpoint,
+            "--delay",
+            "later",
+        )
