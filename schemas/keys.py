@@ -25,13 +25,20 @@ FIT = f"{ROOT}/anatomy/fit"
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
-def check_name(name: str, what: str = "session") -> str:
+def check_name(name: str, what: str = "session", *, wildcard: bool = False) -> str:
+    """A name usable as one key chunk; with `wildcard`, "*" (any one chunk) is allowed."""
+    if wildcard and name == "*":
+        return name
     if not _NAME.match(name):
         raise ValueError(
             f"{what} name {name!r} must be letters, digits, '_', '.' or '-' "
             "(no '/', '*', '$', '?', '#')"
         )
     return name
+
+
+def _site(site: str) -> str:
+    return check_name(site, "site", wildcard=True)
 
 
 @dataclass(frozen=True)
@@ -87,23 +94,23 @@ class SessionKeys:
         return f"{self.prefix}/exam/events"
 
     def net_stats(self, site: str) -> str:
-        return f"{self.prefix}/net/{check_name(site, 'site')}/stats"
+        return f"{self.prefix}/net/{_site(site)}/stats"
 
     def net_settings(self, site: str) -> str:
-        return f"{self.prefix}/net/{check_name(site, 'site')}/settings"
+        return f"{self.prefix}/net/{_site(site)}/settings"
 
     def net_control(self, site: str) -> str:
         """Queryable: get or set the injected-network rules of a site at run time."""
-        return f"{self.prefix}/net/{check_name(site, 'site')}/control"
+        return f"{self.prefix}/net/{_site(site)}/control"
 
     def settings(self, site: str) -> str:
-        return f"{self.prefix}/settings/{check_name(site, 'site')}"
+        return f"{self.prefix}/settings/{_site(site)}"
 
     def settings_latest(self, site: str) -> str:
-        return f"{self.prefix}/settings/{check_name(site, 'site')}/latest"
+        return f"{self.prefix}/settings/{_site(site)}/latest"
 
     def alive(self, site: str) -> str:
-        return f"{self.prefix}/alive/{check_name(site, 'site')}"
+        return f"{self.prefix}/alive/{_site(site)}"
 
     @property
     def estop(self) -> str:
@@ -114,7 +121,7 @@ class SessionKeys:
         return f"{self.prefix}/clock/tick"
 
     def clock_ack(self, site: str) -> str:
-        return f"{self.prefix}/clock/ack/{check_name(site, 'site')}"
+        return f"{self.prefix}/clock/ack/{_site(site)}"
 
 
 def session_of(key: str) -> str | None:

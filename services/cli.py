@@ -18,6 +18,7 @@ VERB_MODULES = [
     "services.recorder.cli",
     "services.site.cli",
     "services.router.cli",
+    "services.demo.cli",
     "services.bench.cli",
 ]
 

@@ -1,0 +1,1 @@
+"""`pleura demo`: the main job, as far as it is built."""
