@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     logs = {}
 
     def start(name: str, argv: list[str]) -> None:
-        logs[name] = open(run_dir / f"{name}.log", "w")  # noqa: SIM115 - closed below
+        logs[name] = open(run_dir / f"{name}.log", "w")
         procs[name] = subprocess.Popen(_pleura(*argv), stdout=logs[name], stderr=subprocess.STDOUT)
 
     print(f"pleura demo: session {args.session!r} on {hub}, writing {run_dir}/")

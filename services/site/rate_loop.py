@@ -8,6 +8,8 @@ instead of bursting through them.
 
 from __future__ import annotations
 
+import gc
+import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,10 +49,14 @@ class FixedRateLoop:
         clock: Clock | None = None,
         *,
         history: int = 1 << 16,
+        freeze_gc: bool = True,
+        switch_interval_s: float | None = 0.0002,
     ) -> None:
         if period_ns <= 0:
             raise ValueError("period_ns must be positive")
         self.period_ns = int(period_ns)
+        self.freeze_gc = freeze_gc
+        self.switch_interval_s = switch_interval_s
         self.clock: Clock = clock if clock is not None else WallClock()
         self._stop = threading.Event()
         self._lateness = np.zeros(history, dtype=np.int64)
@@ -73,6 +79,16 @@ class FixedRateLoop:
         max_cycles: int | None = None,
         start_ns: int | None = None,
     ) -> LoopStatistics:
+        if self.switch_interval_s is not None:
+            # A busy Python thread holds the GIL for up to the switch interval (5 ms by
+            # default) before the loop thread can run: five missed cycles at 1 kHz.
+            sys.setswitchinterval(self.switch_interval_s)
+        if self.freeze_gc:
+            # Everything allocated during start-up is long-lived: move it out of the
+            # collector's reach, so a full collection never scans it mid-loop (those scans
+            # took 5–10 ms, several missed cycles, in a site with pydantic, numpy and zenoh).
+            gc.collect()
+            gc.freeze()
         clock = self.clock
         period = self.period_ns
         t0 = clock.now_ns() + period if start_ns is None else start_ns
