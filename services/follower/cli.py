@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     )
     with site:
         attach_clock(clock, site)
-        follower = EchoFollowerSite(site, rate_hz=args.rate)
+        follower = EchoFollowerSite(site, rate_hz=args.rate, rt_priority=args.rt_priority)
         follower.estopped = bool(args.estop)
         on_stop_signal(follower.stop)
         follower.run(args.duration)

@@ -20,9 +20,9 @@ ZEROS7 = [0.0] * 7
 class EchoFollowerSite:
     """Publishes FollowerState every cycle with the last accepted command echoed."""
 
-    def __init__(self, site: Site, rate_hz: float = 1000.0) -> None:
+    def __init__(self, site: Site, rate_hz: float = 1000.0, rt_priority: int | None = None) -> None:
         self.site = site
-        self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock)
+        self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock, realtime_priority=rt_priority)
         self._commands = site.subscribe(site.keys.leader_cmd, LeaderCommand, maxlen=64)
         self._estop = site.subscribe(site.keys.estop, EStop, self._on_estop)
         self._state = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)

@@ -58,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
     )
     with site:
         attach_clock(clock, site)
-        leader = LeaderSite(site, FigureEightDevice(), rate_hz=args.rate)
+        leader = LeaderSite(
+            site, FigureEightDevice(), rate_hz=args.rate, rt_priority=args.rt_priority
+        )
         on_stop_signal(leader.stop)
         leader.run(args.duration)
         stats = leader.loop.statistics()

@@ -36,10 +36,16 @@ class RttSamples:
 
 
 class LeaderSite:
-    def __init__(self, site: Site, device: LeaderDevice, rate_hz: float = 1000.0) -> None:
+    def __init__(
+        self,
+        site: Site,
+        device: LeaderDevice,
+        rate_hz: float = 1000.0,
+        rt_priority: int | None = None,
+    ) -> None:
         self.site = site
         self.device = device
-        self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock)
+        self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock, realtime_priority=rt_priority)
         self.rtt = RttSamples()
         self._cmd = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
         self._state = site.subscribe(site.keys.follower_state, FollowerState, self._on_state)

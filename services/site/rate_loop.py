@@ -9,6 +9,8 @@ instead of bursting through them.
 from __future__ import annotations
 
 import gc
+import logging
+import os
 import sys
 import threading
 from collections.abc import Callable
@@ -17,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.site.clock import Clock, WallClock
+
+log = logging.getLogger("pleura.loop")
 
 
 @dataclass
@@ -40,6 +44,20 @@ class LoopStatistics:
         return d
 
 
+def make_thread_realtime(priority: int) -> bool:
+    """Run the calling thread under SCHED_FIFO at `priority` (Linux, needs CAP_SYS_NICE).
+
+    Opt-in (`--rt-priority`): what a robot controller does on a real-time kernel. Returns
+    False, with a warning, where the system does not allow it.
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError) as exc:
+        log.warning("real-time scheduling (SCHED_FIFO %d) not available: %s", priority, exc)
+        return False
+    return True
+
+
 class FixedRateLoop:
     """Runs `body(cycle, deadline_ns)` every `period_ns` on `clock` until stopped."""
 
@@ -51,12 +69,15 @@ class FixedRateLoop:
         history: int = 1 << 16,
         freeze_gc: bool = True,
         switch_interval_s: float | None = 0.0002,
+        realtime_priority: int | None = None,
     ) -> None:
         if period_ns <= 0:
             raise ValueError("period_ns must be positive")
         self.period_ns = int(period_ns)
         self.freeze_gc = freeze_gc
         self.switch_interval_s = switch_interval_s
+        self.realtime_priority = realtime_priority
+        self.realtime = False
         self.clock: Clock = clock if clock is not None else WallClock()
         self._stop = threading.Event()
         self._lateness = np.zeros(history, dtype=np.int64)
@@ -79,6 +100,8 @@ class FixedRateLoop:
         max_cycles: int | None = None,
         start_ns: int | None = None,
     ) -> LoopStatistics:
+        if self.realtime_priority is not None:
+            self.realtime = make_thread_realtime(self.realtime_priority)
         if self.switch_interval_s is not None:
             # A busy Python thread holds the GIL for up to the switch interval (5 ms by
             # default) before the loop thread can run: five missed cycles at 1 kHz.

@@ -179,11 +179,12 @@ class Subscription(Generic[M]):
         self.overflowed = 0
         self.handler_errors = 0
         self.closed = False
+        self._fixed_key = key if not any(c in key for c in "*$") else None
         self._subscriber = site.session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         arrival = time.monotonic_ns()
-        key = str(sample.key_expr)
+        key = self._fixed_key or str(sample.key_expr)
         payload = sample.payload.to_bytes()
         self.site.injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
 

@@ -26,6 +26,13 @@ def add_site_arguments(parser: argparse.ArgumentParser, site: str) -> None:
     )
     group.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     group.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        metavar="P",
+        help="run the 1 kHz loop under SCHED_FIFO priority P (Linux, root or CAP_SYS_NICE)",
+    )
+    group.add_argument(
         "--clock",
         choices=["wall", "lockstep"],
         default="wall",
