@@ -47,6 +47,8 @@ class RecorderOptions:
     chunk_interval_s: float = 1.0
     compression: str = "zstd"
     query_timeout_s: float = 2.0
+    site_name: str = "recorder"
+    """Liveliness token `pleura/{session}/alive/{site_name}` (only with a session)."""
     throttle_s: float = 0.0
     """Sleep per written sample: simulates a slow disk (tests of the full-queue count)."""
 
@@ -90,17 +92,28 @@ class Recorder:
         self.sink.add_metadata("pleura.recording", self.meta.recording_record())
         self._writer = threading.Thread(target=self._write_loop, name="recorder-writer")
         self._writer.start()
+        try:
+            self._subscribe()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def _subscribe(self) -> None:
+        opts = self.options
         self.session = open_session(opts.transport)
         for key in opts.keys:
             self._declared.append(self.session.declare_subscriber(key, self._on_recorded))
         for key in METADATA_KEYS:
             if not any(zenoh.KeyExpr(k).includes(zenoh.KeyExpr(key)) for k in opts.keys):
                 self._declared.append(self.session.declare_subscriber(key, self._on_meta_only))
-        alive = SessionKeys(opts.session).alive("*") if opts.session else ALIVE_ALL
+        alive = f"{SessionKeys(opts.session).prefix}/alive/*" if opts.session else ALIVE_ALL
         self._declared.append(
             self.session.liveliness().declare_subscriber(alive, self._on_alive, history=True)
         )
-        return self
+        if opts.session:  # declared last: once it is seen, the subscribers are in place
+            token = SessionKeys(opts.session).alive(opts.site_name)
+            self._declared.append(self.session.liveliness().declare_token(token))
 
     def stop(self) -> dict[str, Any]:
         """Stop receiving, write what is queued, finish the file; returns the summary."""
@@ -120,7 +133,7 @@ class Recorder:
     # -- Zenoh callbacks: copy and enqueue, nothing else --------------------------------
     def _on_recorded(self, sample: zenoh.Sample) -> None:
         recv = time.monotonic_ns()
-        if sample.kind is not zenoh.SampleKind.PUT:
+        if sample.kind != zenoh.SampleKind.PUT:
             return
         self.queue.offer(
             RawSample(
@@ -130,7 +143,7 @@ class Recorder:
 
     def _on_meta_only(self, sample: zenoh.Sample) -> None:
         recv = time.monotonic_ns()
-        if sample.kind is zenoh.SampleKind.PUT:
+        if sample.kind == zenoh.SampleKind.PUT:
             self._side.append(
                 RawSample(str(sample.key_expr), str(sample.encoding),
                           sample.payload.to_bytes(), recv, False)
@@ -138,7 +151,7 @@ class Recorder:
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
-        alive = sample.kind is zenoh.SampleKind.PUT
+        alive = sample.kind == zenoh.SampleKind.PUT
         self._control.append(("alive", key, alive))
         if alive:
             self._to_query.append(key)

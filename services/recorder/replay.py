@@ -35,6 +35,7 @@ log = logging.getLogger("pleura.replay")
 
 _END = None
 _LATENESS_KEEP = 1 << 20
+_START_LEAD_NS = 2_000_000
 
 
 @dataclass
@@ -55,6 +56,8 @@ class ReplayOptions:
     spin_s: float = 0.0003
     """The last part of each wait is a busy wait (OS sleeps overshoot by 50–100 µs)."""
     read_ahead: int = 10000
+    """Messages decoded ahead of the schedule (at most `read_ahead_bytes` of payload)."""
+    read_ahead_bytes: int = 64 << 20
 
 
 @dataclass
@@ -94,9 +97,13 @@ class Replayer:
         self._stop = threading.Event()
         self._halt = threading.Event()
         """Ends the read-ahead thread (set by stop() and when publishing ends)."""
+        self._primed = threading.Event()
+        """Set once the read-ahead holds enough to start (or has read all of pass 0)."""
         self.rewriter = EpochRewriter(salt=random.SystemRandom().getrandbits(63))
         self._lateness: list[int] = []
         self._read_error: BaseException | None = None
+        self._produced_bytes = 0  # written by the read-ahead thread only
+        self._consumed_bytes = 0  # written by the publishing thread only
 
     def stop(self) -> None:
         self._stop.set()
@@ -142,6 +149,7 @@ class Replayer:
                 reader = make_reader(stream)
                 start, end = self._window(reader)
                 topics = sorted({c.topic for c in channels.values()})
+                prime = max(1, self.options.read_ahead // 2)
                 pass_index = 0
                 while not self._halt.is_set():
                     if self.options.loops and pass_index >= self.options.loops:
@@ -154,6 +162,14 @@ class Replayer:
                             continue
                         data = self.rewriter.rewrite(pass_index, message.data)
                         item = (pass_index, message.log_time, channel.id, data)
+                        while (
+                            self._produced_bytes - self._consumed_bytes
+                            > self.options.read_ahead_bytes
+                            and not self._halt.is_set()
+                        ):
+                            self._primed.set()
+                            time.sleep(0.005)
+                        self._produced_bytes += len(data)
                         while not self._halt.is_set():
                             try:
                                 out.put(item, timeout=0.1)
@@ -163,12 +179,16 @@ class Replayer:
                         if self._halt.is_set():
                             return
                         sent_any = True
+                        if not self._primed.is_set() and out.qsize() >= prime:
+                            self._primed.set()
+                    self._primed.set()
                     if not sent_any:
                         break
                     pass_index += 1
         except BaseException as exc:  # surfaced by run()
             self._read_error = exc
         finally:
+            self._primed.set()
             while True:
                 try:
                     out.put(_END, timeout=0.1)
@@ -251,6 +271,9 @@ class Replayer:
             daemon=True,
         )
         reader.start()
+        while not self._primed.wait(0.05):  # start with a lead, not racing the reader
+            if self._stop.is_set():
+                break
         current_pass = -1
         pass_start = base = last_log = 0
         count_in_pass = 0
@@ -261,10 +284,11 @@ class Replayer:
                 if item is _END:
                     break
                 pass_index, log_time, cid, data = item
+                self._consumed_bytes += len(data)
                 if pass_index != current_pass:
                     now = time.monotonic_ns()
                     if current_pass < 0:
-                        pass_start = now
+                        pass_start = now + _START_LEAD_NS
                     else:
                         span = last_log - base
                         gap = span / max(count_in_pass - 1, 1)
