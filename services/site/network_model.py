@@ -208,7 +208,7 @@ def ordered_delay_cdf(
 
 
 def ordered_delay_moments(
-    rule: LatencyRule, spacing_ms: float, keep_prob: float = 1.0, step_ms: float = 0.001
+    rule: LatencyRule, spacing_ms: float, keep_prob: float = 1.0, step_ms: float = 0.005
 ) -> tuple[float, float]:
     """Mean and standard deviation (ms) of the delivered delay of an order-preserving
     stream, from `ordered_delay_cdf` (E[D] = integral of 1 - P(D <= x))."""
