@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from schemas import AnatomyModel, LatencyRule, LeaderCommand, SessionKeys, encode
+from schemas import AnatomyModel, LatencyRule, LeaderCommand, SessionKeys, decode, encode
 from services.recorder.mcap_sink import McapSink
 from services.site.network_injector import NetworkInjector
 from services.site.site import Site
@@ -107,12 +107,8 @@ def test_every_sample_is_written_raw_with_its_times(recording):
         schema = summary.schemas[channel.schema_id]
         assert schema.name == "pleura.LeaderCommand" and schema.encoding == "jsonschema"
         assert "position" in json.loads(schema.data)["properties"]
-        for _, ch, message in reader.iter_messages(topics=[KEYS.leader_cmd]):
-            sent_ns = LeaderCommand.model_validate(
-                {k: v for k, v in __import__("ormsgpack").unpackb(message.data).items()
-                 if not k.startswith("_")}
-            ).send_time_ns
-            assert message.publish_time == sent_ns
+        for _, _, message in reader.iter_messages(topics=[KEYS.leader_cmd]):
+            assert message.publish_time == decode(message.data).send_time_ns
 
 
 def test_metadata_reproduces_the_run(recording):
