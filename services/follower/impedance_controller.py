@@ -152,9 +152,7 @@ class CartesianImpedanceController:
         force_limited = self._limit_force(wrench, dynamics.tcp_rotation)
         tau0 = self._kn * (self.nullspace_target - dynamics.q) - self._dn * dynamics.dq
         # Jᵀ F + (I − Jᵀ Λ J M⁻¹) τ₀ = Jᵀ (F − Λ J M⁻¹ τ₀) + τ₀
-        task = wrench - dynamics.task_inertia @ (
-            dynamics.jacobian @ (dynamics.mass_matrix_inv @ tau0)
-        )
+        task = wrench - dynamics.jacobian_bar_t @ tau0
         tau = task @ dynamics.jacobian + tau0 + dynamics.nonlinear_effects
         clipped = np.minimum(np.maximum(tau, self._neg_tau_limit), self.tau_limit)
         torque_limited = bool((clipped != tau).any())

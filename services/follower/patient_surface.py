@@ -55,17 +55,19 @@ class HeightField:
         return self.rotation.T @ (np.asarray(point, float) - self.center)
 
     def elevation(self, x: float, y: float) -> float:
-        """Bilinear elevation at patch (x, y), clamped to the grid (MuJoCo's interpolation)."""
+        """Bilinear elevation at patch (x, y), clamped to the grid (MuJoCo's interpolation).
+
+        Plain floats: the approach limiter asks for it every cycle."""
         rx, ry = self.half_extent
-        fx = np.clip((x + rx) / (2 * rx) * (self.ncol - 1), 0.0, self.ncol - 1.000001)
-        fy = np.clip((y + ry) / (2 * ry) * (self.nrow - 1), 0.0, self.nrow - 1.000001)
+        ncol, nrow = self.heights.shape[1], self.heights.shape[0]
+        fx = min(max((x + rx) / (2 * rx) * (ncol - 1), 0.0), ncol - 1.000001)
+        fy = min(max((y + ry) / (2 * ry) * (nrow - 1), 0.0), nrow - 1.000001)
         j, i = int(fx), int(fy)
         tx, ty = fx - j, fy - i
         h = self.heights
-        return float(
-            (1 - ty) * ((1 - tx) * h[i, j] + tx * h[i, j + 1])
-            + ty * ((1 - tx) * h[i + 1, j] + tx * h[i + 1, j + 1])
-        )
+        h00, h01 = h.item(i, j), h.item(i, j + 1)
+        h10, h11 = h.item(i + 1, j), h.item(i + 1, j + 1)
+        return (1 - ty) * ((1 - tx) * h00 + tx * h01) + ty * ((1 - tx) * h10 + tx * h11)
 
     def surface_point(self, x: float, y: float) -> np.ndarray:
         """The skin point at patch (x, y), in the base frame."""
@@ -77,8 +79,13 @@ class HeightField:
         An approximation of the Euclidean distance, exact on the flat central chest; the
         approach-speed limiter only needs it to slow down in time.
         """
-        local = self.to_patch(point)
-        return float(local[2] - self.elevation(local[0], local[1]))
+        px, py, pz = (float(point[0]) - self.center.item(0), float(point[1]) -
+                      self.center.item(1), float(point[2]) - self.center.item(2))
+        r = self.rotation
+        x = r.item(0, 0) * px + r.item(1, 0) * py + r.item(2, 0) * pz
+        y = r.item(0, 1) * px + r.item(1, 1) * py + r.item(2, 1) * pz
+        z = r.item(0, 2) * px + r.item(1, 2) * py + r.item(2, 2) * pz
+        return z - self.elevation(x, y)
 
     def surface_normal(self, x: float, y: float, step: float = 0.003) -> np.ndarray:
         """Outward unit normal of the skin at patch (x, y), in the base frame."""

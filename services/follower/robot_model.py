@@ -24,7 +24,8 @@ class RobotDynamics:
     q: np.ndarray
     dq: np.ndarray
     mass_matrix: np.ndarray
-    mass_matrix_inv: np.ndarray
+    mass_matrix_inv_chol: np.ndarray
+    """Lm⁻¹ for M = Lm Lmᵀ, so M⁻¹ = Lm⁻ᵀ Lm⁻¹ (see `mass_matrix_inv`)."""
     nonlinear_effects: np.ndarray
     """C(q, dq) dq + g(q): what the controller compensates (RNEA with zero acceleration)."""
     jacobian: np.ndarray
@@ -37,6 +38,13 @@ class RobotDynamics:
     """B with Λ = B Bᵀ (B = L⁻ᵀ for J M⁻¹ Jᵀ = L Lᵀ), for double diagonalisation."""
     task_inertia_inv_chol: np.ndarray
     """L, lower Cholesky factor of J M⁻¹ Jᵀ (so B⁻¹ = Lᵀ)."""
+    jacobian_bar_t: np.ndarray
+    """J̄ᵀ = Λ J M⁻¹ (6×N), J̄ the dynamically consistent inverse of J: maps joint torques to
+    the TCP wrench and gives the null-space projector I − Jᵀ J̄ᵀ."""
+
+    @property
+    def mass_matrix_inv(self) -> np.ndarray:
+        return self.mass_matrix_inv_chol.T @ self.mass_matrix_inv_chol
 
 
 class RobotModel:
@@ -91,20 +99,22 @@ class RobotModel:
             raise np.linalg.LinAlgError("J M⁻¹ Jᵀ is not positive definite")
         chol_inv, _ = lapack.dtrtri(chol, lower=1)
         sqrt_lambda = chol_inv.T
+        task_inertia = sqrt_lambda @ chol_inv
         placement = data.oMf[self.tcp_frame_id]
         return RobotDynamics(
             q,
             dq,
             mass,
-            chol_m_inv.T @ chol_m_inv,
+            chol_m_inv,
             nle,
             jac,
             placement.translation.copy(),
             placement.rotation.copy(),
             jac @ dq,
-            sqrt_lambda @ chol_inv,
+            task_inertia,
             sqrt_lambda,
             chol,
+            task_inertia @ x.T @ chol_m_inv,  # Λ J Lm⁻ᵀ Lm⁻¹ = Λ J M⁻¹
         )
 
     def gravity(self, q: np.ndarray) -> np.ndarray:

@@ -60,6 +60,4 @@ class MomentumObserver:
 
     def tcp_wrench(self, dynamics: RobotDynamics) -> np.ndarray:
         """External wrench at the TCP, base frame: Λ J M⁻¹ τ_ext."""
-        return dynamics.task_inertia @ (
-            dynamics.jacobian @ (dynamics.mass_matrix_inv @ self.external_torque)
-        )
+        return dynamics.jacobian_bar_t @ self.external_torque
