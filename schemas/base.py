@@ -19,7 +19,8 @@ Wrench = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, 
 """Force (N) then torque (N·m)."""
 JointVector = list[FiniteFloat]
 
-UINT64_MAX = 2**64 - 1
+INT64_MAX = 2**63 - 1
+"""Epochs and sequence numbers fit a signed 64-bit integer, which every msgpack reader has."""
 
 _REGISTRY: dict[str, type[Message]] = {}
 
@@ -54,8 +55,8 @@ class StreamMessage(Message):
     """A message of a stream: sender epoch (random per process start), sequence number
     within that epoch, and the sender's monotonic send time in nanoseconds."""
 
-    epoch: int = Field(ge=0, le=UINT64_MAX)
-    seq: int = Field(ge=0, le=UINT64_MAX)
+    epoch: int = Field(ge=0, le=INT64_MAX)
+    seq: int = Field(ge=0, le=INT64_MAX)
     send_time_ns: int = Field(ge=0)
 
 

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ValidationError
 from schemas import errors
 from schemas.base import Message, schema_class
 from schemas.bulk_array import to_wire
+from schemas.fast_decoder import fast_decoder
 
 M = TypeVar("M", bound=Message)
 
@@ -98,7 +99,17 @@ def _resolve(name: Any, version: Any) -> type[Message]:
 
 
 def decode(payload: bytes | bytearray | memoryview, expected: type[M] | None = None) -> M | Message:
-    """Decode and validate a payload; raise the specific `PayloadError` on failure."""
+    """Decode and validate a payload; raise the specific `PayloadError` on failure.
+
+    With `expected` given, flat schemas first try the fast C path (fast_decoder.py); any
+    payload it refuses is decided here by pydantic.
+    """
+    if expected is not None and not expected.HAS_BULK:
+        fast = fast_decoder(expected)
+        if fast is not None:
+            message = fast.decode(payload, (expected.SCHEMA, expected.VERSION))
+            if message is not None:
+                return message
     fields = _unpack(payload)
     name = fields.pop(SCHEMA_FIELD, None)
     version = fields.pop(VERSION_FIELD, None)

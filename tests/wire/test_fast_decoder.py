@@ -1,0 +1,90 @@
+"""The fast decoding path never accepts what pydantic refuses, and decodes the same values."""
+
+from __future__ import annotations
+
+import math
+
+import ormsgpack
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pydantic import ValidationError
+
+import schemas as s
+from schemas.codec import to_dict
+from schemas.examples import examples
+from schemas.fast_decoder import fast_decoder
+
+FLAT = [m for m in examples().values() if fast_decoder(type(m)) is not None]
+
+odd_values = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(2**63), max_value=2**64 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=8),
+    st.lists(st.integers(min_value=-5, max_value=5), max_size=8),
+    st.sampled_from(["engaged", "hold", "excellent", "nope"]),
+    st.dictionaries(st.text(max_size=3), st.integers(min_value=-9, max_value=9), max_size=2),
+)
+
+
+def test_the_hot_messages_have_a_fast_path() -> None:
+    for cls in (s.LeaderCommand, s.FollowerState, s.VFStatus, s.ClockTick, s.EStop):
+        assert fast_decoder(cls) is not None
+    for cls in (s.AnatomyModel, s.UltrasoundFrame, s.ExamEvent):
+        assert fast_decoder(cls) is None  # bulk arrays and dicts stay with pydantic
+
+
+@pytest.mark.parametrize("message", FLAT, ids=lambda m: m.SCHEMA)
+def test_fast_path_accepts_the_valid_example(message: s.Message) -> None:
+    payload = s.encode(message)
+    fast = fast_decoder(type(message)).decode(payload, (message.SCHEMA, message.VERSION))
+    assert fast is not None
+    assert fast == type(message).model_validate(ormsgpack.unpackb(payload))
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    index=st.integers(min_value=0, max_value=len(FLAT) - 1),
+    changes=st.lists(st.tuples(st.integers(min_value=0, max_value=40), odd_values), max_size=4),
+    drop=st.integers(min_value=-1, max_value=40),
+)
+def test_fast_and_pydantic_paths_agree(index: int, changes, drop: int) -> None:
+    message = FLAT[index]
+    cls = type(message)
+    fields = to_dict(message)
+    names = [k for k in fields if not k.startswith("_")]
+    for position, value in changes:
+        fields[names[position % len(names)]] = value
+    if drop >= 0:
+        fields.pop(names[drop % len(names)], None)
+    payload = ormsgpack.packb(fields)
+    fast = fast_decoder(cls).decode(payload, (cls.SCHEMA, cls.VERSION))
+    plain = {k: v for k, v in fields.items() if not k.startswith("_")}
+    try:
+        slow = cls.model_validate(plain)
+    except ValidationError:
+        assert fast is None, f"fast path accepted what pydantic refuses: {fields}"
+        with pytest.raises(s.PayloadError):
+            s.decode(payload, cls)
+        return
+    if fast is not None:
+        assert fast.__dict__.keys() == slow.__dict__.keys()
+        for key, value in slow.__dict__.items():
+            got = fast.__dict__[key]
+            assert type(got) is type(value), key
+            if isinstance(value, float) and math.isnan(value):
+                continue
+            assert got == value, key
+    assert s.decode(payload, cls) == slow
+
+
+def test_non_finite_values_take_the_slow_path_and_get_their_error() -> None:
+    fields = to_dict(examples()["pleura.FollowerState"])
+    fields["tcp_position"] = [0.0, math.inf, 0.0]
+    payload = ormsgpack.packb(fields)
+    assert fast_decoder(s.FollowerState).decode(payload, ("pleura.FollowerState", "1.0")) is None
+    with pytest.raises(s.NonFinite):
+        s.decode(payload, s.FollowerState)
