@@ -79,6 +79,8 @@ class Recorder:
         self._writer: threading.Thread | None = None
         self.summary: dict[str, Any] = {}
         self.write_errors = 0
+        self.received = 0
+        """Samples the recording callbacks saw (written + dropped once drained)."""
 
     # -- lifetime -----------------------------------------------------------------------
     def start(self) -> Recorder:
@@ -135,6 +137,7 @@ class Recorder:
         recv = time.monotonic_ns()
         if sample.kind != zenoh.SampleKind.PUT:
             return
+        self.received += 1
         self.queue.offer(
             RawSample(
                 str(sample.key_expr), str(sample.encoding), sample.payload.to_bytes(), recv, True
@@ -246,6 +249,7 @@ class Recorder:
         assert sink is not None
         return {
             "file": str(sink.path),
+            "received": self.received,
             "written": sink.written,
             "dropped": self.queue.dropped,
             "queue_max": self.queue.depth_max,
