@@ -101,10 +101,10 @@ class FastDecoder:
                     return None
                 fields.append((name, kind, msgspec.field(default=info.default)))
             names.append(name)
-        required = [f for f in fields if len(f) == 2]
-        optional = [f for f in fields if len(f) == 3]
+        # kw_only keeps the model's field order (required and defaulted fields mixed), so a
+        # re-encoded message has the same bytes as the original.
         struct = msgspec.defstruct(
-            f"Fast{model.__name__}", required + optional, forbid_unknown_fields=False
+            f"Fast{model.__name__}", fields, kw_only=True, forbid_unknown_fields=False
         )
         return cls(model, struct, names)
 
