@@ -66,6 +66,7 @@ def _timer_figures(site: Site) -> dict[str, float]:
         "late_us_p99": round(p99, 1),
         "late_us_p999": round(p999, 1),
         "released": line.delivered,
+        "realtime": bool(getattr(line, "realtime", False)),
     }
 
 
@@ -205,6 +206,7 @@ def _print_table(result: dict[str, Any]) -> None:
         print(
             f"delay line alone: late p50 {timer['late_us_p50']} us, p99 {timer['late_us_p99']}"
             f" us, p99.9 {timer['late_us_p999']} us over {timer['released']} releases"
+            f" ({'SCHED_FIFO' if timer.get('realtime') else 'normal priority'})"
         )
 
 

@@ -8,6 +8,12 @@ at most ~100-200 us per release and the error stays well below 0.5 ms. Items due
 time keep the order they were scheduled in. An exception in `deliver()` is logged and
 counted; it never stops the thread.
 
+On a loaded machine the timed wake-ups of an ordinary thread can be late by several ms, so
+on Linux the thread asks for real-time priority (SCHED_FIFO, `PLEURA_NET_RT_PRIORITY`,
+default 10; 0 never asks), as robot control loops commonly do. Without the permission it
+stays an ordinary thread (logged once). It only ever spins for the short margin, and Linux's
+RT throttling bounds it in any case.
+
 `SteppedDelayLine` is the same heap without a thread, for simulated (lockstep) time and for
 tests: whoever owns the clock calls `run_until(now_ns)`.
 """
@@ -26,6 +32,46 @@ from typing import Protocol
 import numpy as np
 
 log = logging.getLogger("pleura.net")
+
+RT_PRIORITY_ENV = "PLEURA_NET_RT_PRIORITY"
+_DEFAULT_RT_PRIORITY = 10
+_rt_refused_logged = False
+
+
+def default_rt_priority() -> int:
+    """The SCHED_FIFO priority release threads ask for (0: none), from the environment."""
+    text = os.environ.get(RT_PRIORITY_ENV, "").strip().lower()
+    if text in ("", "default"):
+        return _DEFAULT_RT_PRIORITY
+    if text in ("off", "no", "none", "false"):
+        return 0
+    try:
+        return max(0, int(text))
+    except ValueError:
+        log.warning(
+            "%s=%r is not an integer; using %d", RT_PRIORITY_ENV, text, _DEFAULT_RT_PRIORITY
+        )
+        return _DEFAULT_RT_PRIORITY
+
+
+def try_realtime(priority: int) -> bool:
+    """Put the calling thread on SCHED_FIFO `priority`; False if not allowed/available."""
+    global _rt_refused_logged
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        return False
+    try:
+        low, high = (
+            os.sched_get_priority_min(os.SCHED_FIFO),
+            os.sched_get_priority_max(os.SCHED_FIFO),
+        )
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(min(high, max(low, priority))))
+    except OSError as exc:
+        if not _rt_refused_logged:
+            _rt_refused_logged = True
+            log.info("delay line runs at normal priority (SCHED_FIFO refused: %s)", exc)
+        return False
+    return True
+
 
 Deliver = Callable[[], None]
 
@@ -68,8 +114,13 @@ class DelayLine(_Counters):
         spin_min_ns: int = 20_000,
         max_pending: int = 1 << 20,
         history: int = 1 << 16,
+        rt_priority: int | None = None,
     ) -> None:
         super().__init__()
+        self.rt_priority = default_rt_priority() if rt_priority is None else rt_priority
+        self.realtime = False
+        """Whether the release thread got SCHED_FIFO."""
+        self._started = threading.Event()
         self.spin_max_ns = spin_max_ns
         self.spin_min_ns = spin_min_ns
         self.max_pending = max_pending
@@ -83,6 +134,7 @@ class DelayLine(_Counters):
         self._lateness = np.zeros(history, dtype=np.int64)
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
+        self._started.wait(1.0)
 
     # -- producer side --------------------------------------------------------------------
     def schedule(self, release_ns: int, deliver: Deliver) -> None:
@@ -138,6 +190,8 @@ class DelayLine(_Counters):
         self._margin_ns = min(self.spin_max_ns, max(self.spin_min_ns, margin))
 
     def _run(self) -> None:
+        self.realtime = try_realtime(self.rt_priority)
+        self._started.set()
         heap = self._heap
         cond = self._cond
         now_ns = time.monotonic_ns
