@@ -216,8 +216,8 @@ def _add_skin(spec: mujoco.MjSpec, skin: HeightField, tissue: TissueParameters) 
 
 
 def _add_patient_visual(spec: mujoco.MjSpec, skin: HeightField) -> None:
-    """A standing T-pose silhouette behind the skin patch (visual only, no contacts)."""
-    c = skin.center
+    """A standing T-pose silhouette behind the skin patch (visual group 1, no contacts)."""
+    c = skin.center - 0.08 * skin.outward_normal
     visual = {"contype": 0, "conaffinity": 0, "group": 1, "rgba": [0.93, 0.76, 0.65, 0.5]}
     world = spec.worldbody
     cap = mujoco.mjtGeom.mjGEOM_CAPSULE

@@ -113,8 +113,9 @@ class ChestShape:
     """Relative loss of depth per m² of height away from the chest centre."""
     groove_depth: float = 0.004
     groove_width: float = 0.015
-    front_x: float = 0.80
-    """Base-frame x of the most anterior point (the robot stands 0.8 m from the sternum)."""
+    front_x: float = 0.95
+    """Base-frame x of the most anterior point. At 0.95 m the elbow works near 90° (about 70°
+    pressed, 95° at home), mid-range, not folded against its 120° limit."""
     center_z: float = 0.40
     """Base-frame height of the chest centre (nipple line ~1.3 m above a 0.9 m pedestal)."""
 

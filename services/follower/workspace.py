@@ -1,6 +1,6 @@
 """Where the probe may go: the workspace box and the home pose, in the robot base frame.
 
-The default set-up has the patient standing at +x, chest about 0.8 m in front of the robot
+The default set-up has the patient standing at +x, chest about 0.95 m in front of the robot
 base; the probe points along +x (tool z into the chest) with its image lateral axis (tool
 x) along the patient's left–right (base y).
 """
@@ -14,7 +14,7 @@ import numpy as np
 PROBE_FACING_PATIENT = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 """Tool axes (columns) in the base frame: x = +y_base, y = +z_base, z = +x_base."""
 
-HOME_POSITION = np.array([0.70, 0.0, 0.40])
+HOME_POSITION = np.array([0.85, 0.0, 0.40])
 """TCP 10 cm in front of the default chest, at the chest centre height."""
 
 HOME_JOINT_GUESS = np.array([0.0, 0.7, 0.0, -1.4, 0.0, 0.6, 0.0])
@@ -25,8 +25,8 @@ HOME_JOINT_GUESS = np.array([0.0, 0.7, 0.0, -1.4, 0.0, 0.6, 0.0])
 class WorkspaceBox:
     """Axis-aligned box (base frame) the reference is clamped to."""
 
-    lower: tuple[float, float, float] = (0.35, -0.35, 0.0)
-    upper: tuple[float, float, float] = (0.95, 0.35, 0.80)
+    lower: tuple[float, float, float] = (0.45, -0.35, 0.0)
+    upper: tuple[float, float, float] = (1.10, 0.35, 0.80)
 
     def clamp(self, position: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(position, self.lower), self.upper)

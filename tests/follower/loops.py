@@ -1,0 +1,57 @@
+"""Closed-loop helpers: the controller (or the whole FollowerCore) against SimRobot."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from services.follower.impedance_controller import CartesianImpedanceController
+from services.follower.robot_model import RobotModel
+from services.follower.sim_robot import SimRobot
+from services.follower.wrench_estimator import MomentumObserver
+
+
+def run_impedance(
+    sim: SimRobot,
+    model: RobotModel,
+    controller: CartesianImpedanceController,
+    reference: Callable[[int], tuple[np.ndarray, np.ndarray]],
+    cycles: int,
+    observer: MomentumObserver | None = None,
+) -> dict[str, np.ndarray]:
+    """Run `cycles` control periods; record TCP pose, contact force, sensor/observer wrench."""
+    tcp, contact, sensor, estimate, indentation = [], [], [], [], []
+    for k in range(cycles):
+        state = sim.read_state()
+        dynamics = model.compute(state.q, state.dq)
+        position, rotation = reference(k)
+        out = controller.compute(dynamics, position, rotation)
+        if observer is not None:
+            observer.update(dynamics, out.torque)
+            estimate.append(observer.tcp_wrench(dynamics))
+        sim.command_torque(out.torque)
+        sim.step()
+        tcp.append(np.concatenate([dynamics.tcp_position, dynamics.tcp_rotation[:, 2]]))
+        contact.append(sim.skin_contact_force())
+        sensor.append(state.wrench)
+        indentation.append(sim.skin_indentation())
+    record = {
+        "tcp": np.array(tcp),
+        "contact": np.array(contact),
+        "sensor": np.array(sensor),
+        "indentation": np.array(indentation),
+    }
+    if estimate:
+        record["estimate"] = np.array(estimate)
+    return record
+
+
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Causal mean over `window` samples (the 50 ms quasi-static force at 1 kHz: 50)."""
+    values = np.asarray(values, float)
+    kernel = np.ones(window) / window
+    if values.ndim == 1:
+        return np.convolve(values, kernel, mode="valid")
+    return np.stack([np.convolve(values[:, i], kernel, mode="valid")
+                     for i in range(values.shape[1])], axis=1)
