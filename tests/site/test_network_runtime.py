@@ -166,3 +166,30 @@ def test_bad_rules_are_refused_and_unknown_sites_time_out(link):
             "--delay",
             "later",
         )
+
+
+def test_outbound_rule_of_the_sender_set_through_the_hub(link, capsys):
+    """The CLI reaches a site that is not the one it connects to (gossip), and an outbound
+    rule delays what that site sends."""
+    follower, leader, samples, endpoint = link
+    rc = pleura_net(
+        "set",
+        "--session",
+        SESSION,
+        "--site",
+        "leader",
+        "--connect",
+        endpoint,
+        "--delay",
+        "15ms",
+        "--net-direction",
+        "out",
+    )
+    assert rc == 0
+    t_set = time.monotonic_ns()
+    assert "out pleura/**: delay 15 ms" in capsys.readouterr().out
+    assert follower.injector.rules == []
+    d15 = one_way_ms(samples, t_set + 5_000_000, 0.5)
+    assert len(d15) > 400
+    assert np.median(d15) == pytest.approx(15.0, abs=0.5)
+    assert leader.injector.delayed > 400
