@@ -154,8 +154,13 @@ class NetworkInjector:
             if rule is None or rule.is_identity() or self._closed:
                 table[key] = None
                 return None
-            stream = _Stream(key, direction, self._model(rule, direction, key))
-            self._streams[(direction, key)] = stream
+            stream = self._streams.get((direction, key))
+            if stream is None:
+                stream = _Stream(key, direction, self._model(rule, direction, key))
+                self._streams[(direction, key)] = stream
+            else:  # keep its counters and its FIFO state
+                with stream.lock:
+                    stream.model = self._model(rule, direction, key, stream.model)
             table[key] = stream
             return stream
 
