@@ -10,7 +10,8 @@ Modes (schemas.follower_state.FollowerMode):
 - engaged: follows the command, rate-limited. Entered only when the command says
   `engaged`, is fresh and the link grades `engage_min_quality` (good) or better; left for
   hold when commands go stale (> `command_timeout_s`, 20 ms) or the link drops to poor.
-- hold: holds the last safe reference; resumes through the same checks as engaging.
+- hold: holds the last safe reference; resumes through the same checks as engaging (so
+  after a stale period it resumes once the gap has left the link-quality window, 0.2 s).
 - retract: after `outage_timeout_s` without commands, backs the probe off
   `retract_distance_m` along −z of the tool (away from the skin) and stays there,
   compliant; resumes through the same checks.

@@ -39,7 +39,7 @@ def skin_point() -> np.ndarray:
 @pytest.fixture(scope="session")
 def q_touch(model: RobotModel, q_home: np.ndarray) -> np.ndarray:
     """TCP 2 mm in front of the skin at CHEST_POINT, probe along −normal (+x)."""
-    target = skin_point() - 0.002 * SKIN.outward_normal
+    target = skin_point() + 0.002 * SKIN.outward_normal
     return model.inverse_kinematics(target, PROBE_LONGITUDINAL, q_home)
 
 

@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from schemas import LeaderCommand
 from services.follower.impedance_controller import CartesianImpedanceController
 from services.follower.robot_model import RobotModel
 from services.follower.sim_robot import SimRobot
@@ -55,3 +56,20 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
         return np.convolve(values, kernel, mode="valid")
     return np.stack([np.convolve(values[:, i], kernel, mode="valid")
                      for i in range(values.shape[1])], axis=1)
+
+
+class ScriptedLeader:
+    """Scripted leader: one command per call, on its own (unsynchronised) clock."""
+
+    def __init__(self, epoch: int = 11, clock_offset_ns: int = 123_456_789_000):
+        self.epoch, self.seq, self.offset = epoch, 0, clock_offset_ns
+
+    def command(self, now_ns, position=(0.85, 0.0, 0.40), orientation=(1.0, 0.0, 0.0, 0.0),
+                engaged=True, construct=False):
+        fields = dict(epoch=self.epoch, seq=self.seq, send_time_ns=now_ns + self.offset,
+                      position=tuple(position), orientation=tuple(orientation),
+                      engaged=engaged, echo_send_time_ns=now_ns - 2_000_000, echo_age_ns=0)
+        self.seq += 1
+        if construct:  # bypasses pydantic, as a fast-path decoder or a bug might
+            return LeaderCommand.model_construct(**fields)
+        return LeaderCommand(**fields)
