@@ -126,8 +126,12 @@ def run(
                 )
                 set_network_rules(site.session, SESSION, target, [rule], timeout_s=5.0)
                 start = time.monotonic_ns() + _GUARD_NS
+                cpu0, wall0 = time.process_time(), time.monotonic()
                 data = _measure(samples, start, seconds_per_delay, delay)
-                rows.append(_row(delay, data))
+                row = _row(delay, data)
+                cpu = (time.process_time() - cpu0) / max(1e-9, time.monotonic() - wall0)
+                row["receiver_cpu_pct"] = round(100.0 * cpu, 1)
+                rows.append(row)
             receiver_timer = _timer_figures(site)
         finally:
             done.set()
@@ -187,13 +191,14 @@ def _print_table(result: dict[str, Any]) -> None:
     print(f"latency: constant delay on the {where} rule, {result['rate_hz']:.0f} Hz, loopback")
     print(
         f"{'requested':>10} {'samples':>8} {'lost':>5} {'meas p50':>9} {'meas p99':>9} "
-        f"{'err p50':>8} {'|err| p99':>9} {'|err| max':>9}   (ms)"
+        f"{'err p50':>8} {'|err| p99':>9} {'|err| max':>9} {'rx cpu':>7}   (ms, %)"
     )
     for r in result["per_delay"]:
         print(
             f"{r['requested_ms']:>10.1f} {r['samples']:>8d} {r['lost']:>5d} "
             f"{r['measured_ms_p50']:>9.3f} {r['measured_ms_p99']:>9.3f} "
             f"{r['err_ms_p50']:>8.3f} {r['abs_err_ms_p99']:>9.3f} {r['abs_err_ms_max']:>9.3f}"
+            f" {r.get('receiver_cpu_pct', float('nan')):>6.1f}%"
         )
     ok = result["max_abs_err_ms_p99"] <= TARGET_MS
     print(

@@ -129,8 +129,7 @@ class DelayLine(_Counters):
         self._cond = threading.Condition(threading.Lock())
         self._closed = False
         self._margin_ns = 100_000
-        self._wake_mean_ns = 70_000.0
-        self._wake_dev_ns = 20_000.0
+        self._wake_q90_ns = 90_000.0
         self._lateness = np.zeros(history, dtype=np.int64)
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
@@ -182,11 +181,14 @@ class DelayLine(_Counters):
 
     # -- release thread ---------------------------------------------------------------------
     def _adapt(self, overshoot_ns: int) -> None:
-        """Track how late timed waits wake; wake that much (plus spread) early next time."""
-        mean = self._wake_mean_ns
-        self._wake_mean_ns = mean + 0.05 * (overshoot_ns - mean)
-        self._wake_dev_ns += 0.05 * (abs(overshoot_ns - mean) - self._wake_dev_ns)
-        margin = int(self._wake_mean_ns + 2.0 * self._wake_dev_ns) + 10_000
+        """Track the 90th percentile of how late timed waits wake (a stochastic quantile
+        estimate: outliers of a loaded machine move it by one step only) and wake that much
+        early next time."""
+        q = self._wake_q90_ns
+        step = 2_000.0
+        q += step * 0.9 if overshoot_ns > q else -step * 0.1
+        self._wake_q90_ns = min(float(self.spin_max_ns), max(0.0, q))
+        margin = int(self._wake_q90_ns) + 10_000
         self._margin_ns = min(self.spin_max_ns, max(self.spin_min_ns, margin))
 
     def _run(self) -> None:
