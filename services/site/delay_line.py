@@ -2,9 +2,10 @@
 
 A heap of (release_ns, seq, deliver). The thread sleeps on a condition variable until a
 margin before the earliest release, then yields in a short spin until the release time and
-delivers every item that is due in one batch. The margin adapts to how late this machine's
-timed waits actually wake (typically 50-120 us), bounded by `spin_max_ns`, so the spin costs
-at most ~100-200 us per release and the error stays well below 0.5 ms. Items due at the same
+delivers every item that is due in one batch. The margin is a running 90th percentile of
+how late this machine's timed waits wake (typically 30-80 us) plus 10 us, within
+`spin_min_ns`..`spin_max_ns` (20-200 us), so the spin costs a few tens of us per release
+(about 5 % of a core at 1 kHz) and the error stays well below 0.5 ms. Items due at the same
 time keep the order they were scheduled in. An exception in `deliver()` is logged and
 counted; it never stops the thread.
 
