@@ -109,6 +109,9 @@ def _register_replay(subparsers: argparse._SubParsersAction) -> None:
                         help="wait S seconds before the first message")
     parser.add_argument("--wait-matching", type=float, default=0.0, metavar="S",
                         help="wait up to S seconds for a subscriber on every key")
+    parser.add_argument("--congestion", choices=["live", "block"], default="live",
+                        help="live: each key's live QoS (control streams drop when congested);"
+                        " block: never drop")
     add_site_arguments(parser, "replay")
     parser.set_defaults(run=run_replay, session=None)
 
@@ -134,6 +137,8 @@ def run_replay(args: argparse.Namespace) -> int:
         remap_session=args.remap_session,
         delay_s=args.delay,
         wait_matching_s=args.wait_matching,
+        rt_priority=getattr(args, "rt_priority", None),
+        congestion=args.congestion,
     )
     replayer = Replayer(options)
     on_stop_signal(replayer.stop)

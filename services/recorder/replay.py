@@ -2,22 +2,26 @@
 
 Timing follows an absolute schedule: message i goes out at
 `pass_start + (log_time_i - log_time_first) / rate` on the monotonic clock (sleep, then a
-short spin), so errors do not accumulate as they would with sleep(delta). A read-ahead
-thread decodes the file (chunk decompression, epoch rewrites) into a bounded queue so the
-publishing thread only waits and puts. Pass 0 sends the recorded bytes unchanged; each
-further `--loop` pass gets fresh sender epochs (see `epoch_rewrite`). Each key is published
-with the QoS its live site uses. Conventions follow `ros2 bag play`: --rate, --loop,
---start-offset, --playback-duration, --delay, --topics/--keys, --exclude.
+short spin), so errors do not accumulate as they would with sleep(delta). A window whose
+payloads fit 64 MiB is read into memory first, so the publishing thread shares the process
+with nobody; a larger one streams through a read-ahead thread and a bounded queue. Pass 0
+sends the recorded bytes unchanged; each further `--loop` pass gets fresh sender epochs
+(see `epoch_rewrite`). Each key is published with the QoS its live site uses. Conventions
+follow `ros2 bag play`: --rate, --loop, --start-offset, --playback-duration, --delay,
+--topics/--keys, --exclude.
 """
 
 from __future__ import annotations
 
+import gc
 import logging
+import os
 import queue
 import random
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,11 +33,14 @@ from mcap.reader import make_reader
 from schemas import remap_session
 from services.recorder.epoch_rewrite import EpochRewriter
 from services.recorder.key_qos import qos_for_key
+from services.site.rate_loop import make_thread_realtime
 from services.site.zenoh_config import TransportOptions, open_session
 
 log = logging.getLogger("pleura.replay")
 
 _END = None
+_Item = tuple[int, int, bytes]
+"""(log_time, channel id, payload)."""
 _LATENESS_KEEP = 1 << 20
 _START_LEAD_NS = 2_000_000
 
@@ -58,6 +65,12 @@ class ReplayOptions:
     read_ahead: int = 10000
     """Messages decoded ahead of the schedule (at most `read_ahead_bytes` of payload)."""
     read_ahead_bytes: int = 64 << 20
+    rt_priority: int | None = None
+    """Run the replay, its Zenoh threads included, under SCHED_FIFO at this priority
+    (opt-in; Linux with CAP_SYS_NICE): what keeps the schedule on a loaded machine."""
+    congestion: str = "live"
+    """"live": the QoS each key has on the live sites; "block": never drop (complete
+    replays into a recorder or an analysis, at the price of stalls under congestion)."""
 
 
 @dataclass
@@ -70,6 +83,8 @@ class ReplayReport:
     lateness_us_p99: float = 0.0
     lateness_us_max: float = 0.0
     stopped: bool = False
+    preloaded: bool = False
+    """True when the whole window was read into memory before the first message."""
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -91,14 +106,14 @@ class Replayer:
     def __init__(self, options: ReplayOptions) -> None:
         if options.rate <= 0:
             raise ValueError("--rate must be positive")
+        if options.congestion not in ("live", "block"):
+            raise ValueError("--congestion must be live or block")
         if options.loops < 0:
             raise ValueError("--loops must be 0 (forever) or more")
         self.options = options
         self._stop = threading.Event()
         self._halt = threading.Event()
         """Ends the read-ahead thread (set by stop() and when publishing ends)."""
-        self._primed = threading.Event()
-        """Set once the read-ahead holds enough to start (or has read all of pass 0)."""
         self.rewriter = EpochRewriter(salt=random.SystemRandom().getrandbits(63))
         self._lateness: list[int] = []
         self._read_error: BaseException | None = None
@@ -142,60 +157,112 @@ class Replayer:
             end = start + int(self.options.duration_s * 1e9)
         return start, end
 
-    def _read_ahead(self, out: queue.Queue, channels: dict[int, _Channel]) -> None:
-        """Producer thread: (pass, log_time, channel id, payload) in log-time order."""
+    def _one_pass(self, reader: Any, channels: dict[int, _Channel]) -> Iterator[_Item]:
+        """(log_time, channel id, recorded payload) of the window, in log-time order."""
+        start, end = self._window(reader)
+        topics = sorted({c.topic for c in channels.values()})
+        for _, channel, message in reader.iter_messages(
+            topics=topics, start_time=start, end_time=end, log_time_order=True
+        ):
+            if channel.id in channels:
+                yield message.log_time, channel.id, message.data
+
+    def _pass_indices(self) -> Iterator[int]:
+        pass_index = 0
+        while not self._halt.is_set() and not (
+            self.options.loops and pass_index >= self.options.loops
+        ):
+            yield pass_index
+            pass_index += 1
+
+    def _preload(self, channels: dict[int, _Channel]) -> list[_Item] | None:
+        """The whole window in memory if its payloads fit `read_ahead_bytes`, else None.
+
+        Preferred: nothing else then runs in the process during playback, so the publishing
+        thread never waits for the GIL held by a reader that the OS has descheduled."""
+        items: list[_Item] = []
+        total = 0
+        with open(self.options.path, "rb") as stream:
+            for item in self._one_pass(make_reader(stream), channels):
+                total += len(item[2])
+                if total > self.options.read_ahead_bytes:
+                    return None
+                items.append(item)
+        return items
+
+    def _from_memory(self, items: list[_Item]) -> Iterator[tuple[int, int, int, bytes]]:
+        for pass_index in self._pass_indices():
+            if not items:
+                return
+            for log_time, cid, data in items:
+                yield pass_index, log_time, cid, self.rewriter.rewrite(pass_index, data)
+
+    def _streamed(self, channels: dict[int, _Channel]) -> Iterator[tuple[int, int, int, bytes]]:
+        """Windows too large for memory: a read-ahead thread fills a bounded queue."""
+        out: queue.Queue = queue.Queue(maxsize=self.options.read_ahead)
+        primed = threading.Event()
+        thread = threading.Thread(
+            target=self._read_ahead, args=(out, channels, primed), name="replay-read-ahead",
+            daemon=True,
+        )
+        thread.start()
+        primed.wait()  # start with a lead, not racing the reader
+        try:
+            while True:
+                item = out.get()
+                if item is _END:
+                    return
+                self._consumed_bytes += len(item[3])
+                yield item
+        finally:
+            self._halt.set()
+            while thread.is_alive():
+                try:
+                    out.get_nowait()
+                except queue.Empty:
+                    thread.join(0.05)
+
+    def _read_ahead(
+        self, out: queue.Queue, channels: dict[int, _Channel], primed: threading.Event
+    ) -> None:
+        prime = max(1, self.options.read_ahead // 2)
         try:
             with open(self.options.path, "rb") as stream:
                 reader = make_reader(stream)
-                start, end = self._window(reader)
-                topics = sorted({c.topic for c in channels.values()})
-                prime = max(1, self.options.read_ahead // 2)
-                pass_index = 0
-                while not self._halt.is_set():
-                    if self.options.loops and pass_index >= self.options.loops:
-                        break
+                for pass_index in self._pass_indices():
                     sent_any = False
-                    for _, channel, message in reader.iter_messages(
-                        topics=topics, start_time=start, end_time=end, log_time_order=True
-                    ):
-                        if channel.id not in channels:
-                            continue
-                        data = self.rewriter.rewrite(pass_index, message.data)
-                        item = (pass_index, message.log_time, channel.id, data)
+                    for log_time, cid, payload in self._one_pass(reader, channels):
+                        data = self.rewriter.rewrite(pass_index, payload)
                         while (
                             self._produced_bytes - self._consumed_bytes
                             > self.options.read_ahead_bytes
                             and not self._halt.is_set()
                         ):
-                            self._primed.set()
+                            primed.set()
                             time.sleep(0.005)
                         self._produced_bytes += len(data)
-                        while not self._halt.is_set():
-                            try:
-                                out.put(item, timeout=0.1)
-                                break
-                            except queue.Full:
-                                continue
-                        if self._halt.is_set():
+                        if not self._put(out, (pass_index, log_time, cid, data)):
                             return
                         sent_any = True
-                        if not self._primed.is_set() and out.qsize() >= prime:
-                            self._primed.set()
-                    self._primed.set()
+                        if out.qsize() >= prime:
+                            primed.set()
+                    primed.set()
                     if not sent_any:
                         break
-                    pass_index += 1
         except BaseException as exc:  # surfaced by run()
             self._read_error = exc
         finally:
-            self._primed.set()
-            while True:
-                try:
-                    out.put(_END, timeout=0.1)
-                    break
-                except queue.Full:
-                    if self._halt.is_set():
-                        break
+            primed.set()
+            self._put(out, _END)
+
+    def _put(self, out: queue.Queue, item: Any) -> bool:
+        while not self._halt.is_set():
+            try:
+                out.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
 
     # -- timing -----------------------------------------------------------------------------
     def _wait_until(self, target_ns: int) -> bool:
@@ -208,6 +275,12 @@ class Replayer:
                 return False
             if remaining > spin_ns:
                 time.sleep(min(remaining - spin_ns, 50_000_000) / 1e9)
+
+    def _qos(self, key: str) -> dict[str, object]:
+        qos = qos_for_key(key)
+        if self.options.congestion == "block":
+            qos["congestion_control"] = zenoh.CongestionControl.BLOCK
+        return qos
 
     def _wait_matching(self, publishers: dict[int, zenoh.Publisher]) -> None:
         deadline = time.monotonic() + self.options.wait_matching_s
@@ -229,12 +302,16 @@ class Replayer:
             log.warning("no channel of %s matches the key filters", opts.path)
             return report
         old_switch = sys.getswitchinterval()
-        sys.setswitchinterval(1e-4)  # the reader thread must not hold the GIL for 5 ms
+        sys.setswitchinterval(1e-4)  # a read-ahead thread must not hold the GIL for 5 ms
+        gc_was_enabled = gc.isenabled()
+        gc.disable()  # a full collection is milliseconds; the replay loop makes no cycles
+        # Real-time before the session opens: Zenoh's threads, started by it, inherit it.
+        realtime = opts.rt_priority is not None and make_thread_realtime(opts.rt_priority)
         try:
             with open_session(opts.transport) as session:
                 publishers = {
                     cid: session.declare_publisher(
-                        c.out_key, encoding=zenoh.Encoding(c.encoding), **qos_for_key(c.out_key)
+                        c.out_key, encoding=zenoh.Encoding(c.encoding), **self._qos(c.out_key)
                     )
                     for cid, c in channels.items()
                 }
@@ -246,7 +323,11 @@ class Replayer:
                 for publisher in publishers.values():
                     publisher.undeclare()
         finally:
+            if realtime:
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             sys.setswitchinterval(old_switch)
+            if gc_was_enabled:
+                gc.enable()
         if self._read_error is not None:
             raise self._read_error
         late = np.asarray(self._lateness, dtype=np.float64) / 1e3
@@ -264,32 +345,24 @@ class Replayer:
         channels: dict[int, _Channel],
         report: ReplayReport,
     ) -> None:
-        rate = self.options.rate
-        items: queue.Queue = queue.Queue(maxsize=self.options.read_ahead)
-        reader = threading.Thread(
-            target=self._read_ahead, args=(items, channels), name="replay-read-ahead",
-            daemon=True,
+        preloaded = self._preload(channels)
+        source = self._from_memory(preloaded) if preloaded is not None else self._streamed(
+            channels
         )
-        reader.start()
-        while not self._primed.wait(0.05):  # start with a lead, not racing the reader
-            if self._stop.is_set():
-                break
+        report.preloaded = preloaded is not None
+        rate = self.options.rate
         current_pass = -1
         pass_start = base = last_log = 0
         count_in_pass = 0
         lateness = self._lateness
         try:
-            while not self._stop.is_set():
-                item = items.get()
-                if item is _END:
+            for pass_index, log_time, cid, data in source:
+                if self._stop.is_set():
                     break
-                pass_index, log_time, cid, data = item
-                self._consumed_bytes += len(data)
                 if pass_index != current_pass:
-                    now = time.monotonic_ns()
                     if current_pass < 0:
-                        pass_start = now + _START_LEAD_NS
-                    else:
+                        pass_start = time.monotonic_ns() + _START_LEAD_NS
+                    else:  # the next pass follows after one mean message interval
                         span = last_log - base
                         gap = span / max(count_in_pass - 1, 1)
                         pass_start = pass_start + int((span + gap) / rate)
@@ -307,8 +380,6 @@ class Replayer:
                 report.published += 1
         finally:
             self._halt.set()
-            while reader.is_alive():
-                try:
-                    items.get_nowait()
-                except queue.Empty:
-                    reader.join(0.05)
+            close = getattr(source, "close", None)
+            if close is not None:
+                close()

@@ -100,8 +100,8 @@ def test_a_full_queue_is_counted(tmp_path):
                                                      orientation=(1.0, 0.0, 0.0, 0.0)))
             time.sleep(0.5)
         finally:
-            rc = recorder.stop()
-    assert rc == 0
+            rc = recorder.stop(signal.SIGTERM)
+    assert rc == 0  # SIGTERM stops it as cleanly as Ctrl-C
     summary = json.loads(recorder.lines[-1])
     assert summary["dropped"] > 200  # a 5 ms writer against a 1 ms stream
     assert summary["written"] + summary["dropped"] == 400
