@@ -112,10 +112,16 @@ class CartesianImpedanceController:
         self.tau_limit = p.torque_limit_scale * np.asarray(tau_limit, float)
         self.nullspace_target = np.asarray(nullspace_target, float).copy()
         self._neg_tau_limit = -self.tau_limit
-        self._sqrt_stiffness_col = np.sqrt(self.stiffness)[:, None]
-        self._two_xi = 2.0 * p.damping_ratio
+        self._two_xi_sqrt_stiffness_col = (2.0 * p.damping_ratio * np.sqrt(self.stiffness))[
+            :, None
+        ]
         self._kn = p.nullspace_stiffness
         self._dn = p.nullspace_damping
+        self._kn_target = self._kn * self.nullspace_target
+
+    def set_nullspace_target(self, q_target: np.ndarray) -> None:
+        self.nullspace_target = np.asarray(q_target, float).copy()
+        self._kn_target = self._kn * self.nullspace_target
 
     @classmethod
     def for_model(
@@ -135,31 +141,32 @@ class CartesianImpedanceController:
 
         Written for few numpy calls (each costs 1–3 µs here): D is never formed, D ẋ̃ is
         applied as 2ξ (B V √W)(B V)ᵀ ẋ̃, and Jᵀ is applied once to F − Λ J M⁻¹ τ₀.
+        The null-space target is read at construction (`set_nullspace_target` to change).
         """
-        error = np.concatenate(
-            (
-                reference_position - dynamics.tcp_position,
-                pin.log3(reference_rotation @ dynamics.tcp_rotation.T),
-            )
-        )
+        dot = np.dot  # np.dot beats @ by ~1 µs per call on these sizes
+        error = np.empty(6)
+        error[:3] = reference_position - dynamics.tcp_position
+        error[3:] = pin.log3(dot(reference_rotation, dynamics.tcp_rotation.T))
         error_rate = -dynamics.tcp_twist
         if reference_twist is not None:
             error_rate += reference_twist
-        scaled = self._sqrt_stiffness_col * dynamics.task_inertia_inv_chol
-        w, v, info = lapack.dsyev(scaled.T @ scaled)  # A = B⁻¹ K B⁻ᵀ
+        # (2ξ)² B⁻¹ K B⁻ᵀ = V W' Vᵀ: then √W' = 2ξ √W directly
+        scaled = self._two_xi_sqrt_stiffness_col * dynamics.task_inertia_inv_chol
+        w, v, info = lapack.dsyev(dot(scaled.T, scaled))
         if info != 0:
             raise np.linalg.LinAlgError("eigen-decomposition of B⁻¹ K B⁻ᵀ failed")
-        bv = dynamics.task_inertia_sqrt @ v
+        bv = dot(dynamics.task_inertia_sqrt, v)
         wrench = self.stiffness * error
         spring_limited = self._limit_force(wrench, dynamics.tcp_rotation)
-        wrench += (bv * (self._two_xi * np.sqrt(w))) @ (error_rate @ bv)
+        wrench += dot(bv * np.sqrt(w), dot(error_rate, bv))
         force_limited = self._limit_force(wrench, dynamics.tcp_rotation) or spring_limited
-        tau0 = self._kn * (self.nullspace_target - dynamics.q) - self._dn * dynamics.dq
+        tau0 = self._kn_target - self._kn * dynamics.q - self._dn * dynamics.dq
         # Jᵀ F + (I − Jᵀ Λ J M⁻¹) τ₀ = Jᵀ (F − Λ J M⁻¹ τ₀) + τ₀
-        task = wrench - dynamics.jacobian_bar_t @ tau0
-        tau = task @ dynamics.jacobian + tau0 + dynamics.nonlinear_effects
+        tau = dot(wrench - dot(dynamics.jacobian_bar_t, tau0), dynamics.jacobian)
+        tau += tau0
+        tau += dynamics.nonlinear_effects
         clipped = np.minimum(np.maximum(tau, self._neg_tau_limit), self.tau_limit)
-        torque_limited = bool((clipped != tau).any())
+        torque_limited = clipped.tolist() != tau.tolist()  # cheaper than ndarray.any()
         return ControlOutput(clipped, wrench, error, force_limited, torque_limited)
 
     def _limit_force(self, wrench: np.ndarray, rotation: np.ndarray) -> bool:

@@ -91,15 +91,16 @@ class RobotModel:
         if info != 0:
             raise np.linalg.LinAlgError("mass matrix is not positive definite")
         chol_m_inv, _ = lapack.dtrtri(chol_m, lower=1)
-        x = chol_m_inv @ jac.T
-        task_inv = x.T @ x
+        dot = np.dot  # np.dot beats @ by ~1 µs per call on these sizes
+        x = dot(chol_m_inv, jac.T)
+        task_inv = dot(x.T, x)
         task_inv.flat[::7] += self.singularity_damping
         chol, info = lapack.dpotrf(task_inv, lower=1, clean=1)
         if info != 0:
             raise np.linalg.LinAlgError("J M⁻¹ Jᵀ is not positive definite")
         chol_inv, _ = lapack.dtrtri(chol, lower=1)
         sqrt_lambda = chol_inv.T
-        task_inertia = sqrt_lambda @ chol_inv
+        task_inertia = dot(sqrt_lambda, chol_inv)
         placement = data.oMf[self.tcp_frame_id]
         return RobotDynamics(
             q,
@@ -110,11 +111,11 @@ class RobotModel:
             jac,
             placement.translation.copy(),
             placement.rotation.copy(),
-            jac @ dq,
+            dot(jac, dq),
             task_inertia,
             sqrt_lambda,
             chol,
-            task_inertia @ x.T @ chol_m_inv,  # Λ J Lm⁻ᵀ Lm⁻¹ = Λ J M⁻¹
+            dot(dot(task_inertia, x.T), chol_m_inv),  # Λ J Lm⁻ᵀ Lm⁻¹ = Λ J M⁻¹
         )
 
     def gravity(self, q: np.ndarray) -> np.ndarray:

@@ -44,7 +44,7 @@ class MomentumObserver:
         (only `applied_torque` must be the torque the robot actually receives).
         """
         mass = dynamics.mass_matrix
-        momentum = mass @ dynamics.dq
+        momentum = np.dot(mass, dynamics.dq)
         if self._p0 is None:
             self._p0 = momentum
             self._mass_prev = mass
@@ -53,11 +53,11 @@ class MomentumObserver:
             self._integral += self.period_s * (self._drive_prev + self.external_torque)
             self.external_torque = self.gain * (momentum - self._p0 - self._integral)
         # Ṁ q̇ ≈ (M_k − M_{k−1}) q̇_k / T
-        mass_rate_dq = (momentum - self._mass_prev @ dynamics.dq) * self._rate
+        mass_rate_dq = (momentum - np.dot(self._mass_prev, dynamics.dq)) * self._rate
         self._drive_prev = applied_torque + mass_rate_dq - dynamics.nonlinear_effects
         self._mass_prev = mass
         return self.external_torque
 
     def tcp_wrench(self, dynamics: RobotDynamics) -> np.ndarray:
         """External wrench at the TCP, base frame: Λ J M⁻¹ τ_ext."""
-        return dynamics.jacobian_bar_t @ self.external_torque
+        return np.dot(dynamics.jacobian_bar_t, self.external_torque)
