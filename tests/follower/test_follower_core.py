@@ -1,0 +1,140 @@
+"""FollowerCore wiring, the approach limiter and the quaternion helpers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from schemas import FollowerState
+from services.follower.approach_limiter import ApproachLimiter, ApproachLimits
+from services.follower.follower_core import FollowerCore
+from services.follower.robot_interface import RobotInterface, RobotState
+from services.follower.rotations import (
+    matrix_to_quat,
+    quat_angle,
+    quat_step_toward,
+    quat_to_matrix,
+)
+from services.follower.sim_robot import SimRobot
+
+from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
+from .loops import ScriptedLeader
+
+MS = 1_000_000
+QUAT = matrix_to_quat(PROBE_LONGITUDINAL)
+
+
+class SensorlessArm:
+    """A RobotInterface without a flange sensor, as an iiwa without an F/T sensor."""
+
+    def __init__(self, sim: SimRobot):
+        self.sim = sim
+        self.n_joints = sim.n_joints
+        self.control_period_s = sim.control_period_s
+
+    def read_state(self) -> RobotState:
+        state = self.sim.read_state()
+        state.wrench = None
+        return state
+
+    def command_torque(self, tau):
+        self.sim.command_torque(tau)
+
+    def step(self):
+        self.sim.step()
+
+
+def test_sim_robot_and_a_sensorless_arm_are_robot_interfaces(sim):
+    assert isinstance(sim, RobotInterface)
+    assert isinstance(SensorlessArm(sim), RobotInterface)
+
+
+def test_cycle_result_makes_a_valid_follower_state_with_the_echo(scene, model, q_touch):
+    sim = SimRobot(scene, q0=q_touch)
+    core = FollowerCore(sim, model, skin_distance=SKIN.distance)
+    leader = ScriptedLeader()
+    now = 10 * MS
+    for _ in range(60):
+        result = core.cycle(now, [(leader.command(now, skin_point(), QUAT), now)])
+        now += MS
+    state = FollowerState(epoch=5, seq=1, send_time_ns=now, **core.gate.echo(now),
+                          **result.follower_state_fields())
+    assert state.mode == "engaged" and state.echo_seq == leader.seq - 1
+    assert state.echo_send_time_ns == leader.offset + now - MS
+    assert len(state.q) == 7
+
+
+def test_without_a_sensor_the_wrench_is_the_observer_estimate(scene, model, q_touch):
+    sim = SimRobot(scene, q0=q_touch)
+    arm = SensorlessArm(sim)
+    core = FollowerCore(arm, model, skin_distance=SKIN.distance)
+    leader = ScriptedLeader()
+    target = skin_point() - 0.005 * SKIN.outward_normal
+    now = 10 * MS
+    for _ in range(600):
+        result = core.cycle(now, [(leader.command(now, target, QUAT), now)])
+        now += MS
+    assert result.wrench is result.estimated_wrench
+    np.testing.assert_allclose(result.wrench[:3], sim.skin_contact_force(), atol=0.1)
+    assert -result.wrench[0] == pytest.approx(3.0, abs=0.2)
+
+
+def test_the_reference_filter_slot_shapes_what_the_controller_tracks(scene, model, q_touch):
+    offset = np.array([0.0, 0.004, 0.0])
+
+    def shift(position, orientation, dynamics):
+        return position + offset, orientation
+
+    sim = SimRobot(scene, q0=q_touch)
+    core = FollowerCore(sim, model, reference_filter=shift, skin_distance=SKIN.distance)
+    leader = ScriptedLeader()
+    away = skin_point() + 0.01 * SKIN.outward_normal
+    now = 10 * MS
+    for _ in range(400):
+        result = core.cycle(now, [(leader.command(now, away, QUAT), now)])
+        now += MS
+    np.testing.assert_allclose(result.constrained_position,
+                               np.array(result.reference_position) + offset, atol=1e-6)
+    assert result.tcp_position[1] == pytest.approx(offset[1], abs=5e-4)  # the arm follows
+
+
+def test_approach_limiter_slows_only_the_approach_near_the_skin():
+    limits = ApproachLimits()
+    limiter = ApproachLimiter(np.zeros(3), (1.0, 0, 0, 0), limits)
+    normal = np.array([-1.0, 0.0, 0.0])  # skin faces −x: +x is into the skin
+    far = limiter.step(np.array([1.0, 0, 0]), (1.0, 0, 0, 0), skin_distance=0.2,
+                       skin_normal=normal)[0]
+    assert far[0] == pytest.approx(limits.free_speed * 1e-3)
+    limiter.reset(np.zeros(3), (1.0, 0, 0, 0))
+    touching = limiter.step(np.array([1.0, 0, 0]), (1.0, 0, 0, 0), 0.0, normal)[0]
+    assert touching[0] == pytest.approx(limits.contact_speed * 1e-3)
+    limiter.reset(np.zeros(3), (1.0, 0, 0, 0))
+    halfway = limiter.step(np.array([1.0, 0, 0]), (1.0, 0, 0, 0), 0.025, normal)[0]
+    assert halfway[0] == pytest.approx(0.5 * (limits.free_speed + limits.contact_speed) * 1e-3)
+    limiter.reset(np.zeros(3), (1.0, 0, 0, 0))
+    sliding = limiter.step(np.array([0.0, 1.0, 0]), (1.0, 0, 0, 0), 0.0, normal)[0]
+    assert sliding[1] == pytest.approx(limits.free_speed * 1e-3)
+    limiter.reset(np.zeros(3), (1.0, 0, 0, 0))
+    leaving = limiter.step(np.array([-1.0, 0, 0]), (1.0, 0, 0, 0), 0.0, normal)[0]
+    assert leaving[0] == pytest.approx(-limits.free_speed * 1e-3)
+    limiter.reset(np.zeros(3), (1.0, 0, 0, 0))
+    unknown_normal = limiter.step(np.array([0.0, 1.0, 0]), (1.0, 0, 0, 0), 0.0)[0]
+    assert unknown_normal[1] == pytest.approx(limits.contact_speed * 1e-3)
+
+
+def test_quaternion_helpers_round_trip_and_step():
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        q *= np.sign(q[0])
+        r = quat_to_matrix(q)
+        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(matrix_to_quat(r), q, atol=1e-12)
+    a = (1.0, 0.0, 0.0, 0.0)
+    b = (math.cos(0.5), 0.0, math.sin(0.5), 0.0)  # 1 rad about y
+    stepped, limited = quat_step_toward(a, b, 0.1)
+    assert limited and quat_angle(a, stepped) == pytest.approx(0.1)
+    assert quat_angle(stepped, b) == pytest.approx(0.9)
