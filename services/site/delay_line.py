@@ -21,10 +21,12 @@ tests: whoever owns the clock calls `run_until(now_ns)`.
 
 from __future__ import annotations
 
+import ctypes
 import heapq
 import itertools
 import logging
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -35,6 +37,7 @@ import numpy as np
 log = logging.getLogger("pleura.net")
 
 RT_PRIORITY_ENV = "PLEURA_NET_RT_PRIORITY"
+_PR_SET_TIMERSLACK = 29
 _DEFAULT_RT_PRIORITY = 10
 _rt_refused_logged = False
 
@@ -53,6 +56,19 @@ def default_rt_priority() -> int:
             "%s=%r is not an integer; using %d", RT_PRIORITY_ENV, text, _DEFAULT_RT_PRIORITY
         )
         return _DEFAULT_RT_PRIORITY
+
+
+def tighten_timer_slack() -> bool:
+    """Ask Linux for 1 ns timer slack on the calling thread (default 50 us), so timed waits
+    wake within ~20 us and the final spin, which holds the GIL, stays short. No privilege
+    needed; False where unavailable."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def try_realtime(priority: int) -> bool:
@@ -121,6 +137,8 @@ class DelayLine(_Counters):
         self.rt_priority = default_rt_priority() if rt_priority is None else rt_priority
         self.realtime = False
         """Whether the release thread got SCHED_FIFO."""
+        self.fine_timer = False
+        """Whether the release thread got 1 ns timer slack."""
         self._started = threading.Event()
         self.spin_max_ns = spin_max_ns
         self.spin_min_ns = spin_min_ns
@@ -193,6 +211,7 @@ class DelayLine(_Counters):
         self._margin_ns = min(self.spin_max_ns, max(self.spin_min_ns, margin))
 
     def _run(self) -> None:
+        self.fine_timer = tighten_timer_slack()
         self.realtime = try_realtime(self.rt_priority)
         self._started.set()
         heap = self._heap
