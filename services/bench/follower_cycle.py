@@ -90,7 +90,8 @@ def _setup() -> tuple[RobotModel, SimRobot, np.ndarray]:
 def _measure_core(n: int, warmup: int) -> dict:
     model, sim, start = _setup()
     skin = sim.scene.skin
-    core = FollowerCore(sim, model, skin_distance=skin.distance)
+    core = FollowerCore(sim, model, skin_distance=skin.distance,
+                        skin_normal=skin.normal_below)
     quat = matrix_to_quat(PROBE_FACING_PATIENT)
     period_ns = 1_000_000
     samples, cpu, forces, modes = [], [], [], set()

@@ -21,8 +21,8 @@ from services.follower.rotations import Quaternion, quat_step_toward
 
 @dataclass(frozen=True)
 class ApproachLimits:
-    free_speed: float = 0.25
-    """m/s, reference speed away from the skin."""
+    free_speed: float = 0.16
+    """m/s, reference speed away from the skin (0.16 mm per cycle, as the authors' code)."""
     contact_speed: float = 0.02
     """m/s, approach speed (into the skin) at and below the surface."""
     slow_distance: float = 0.05

@@ -105,15 +105,19 @@ class FollowerCore:
         config: FollowerCoreConfig | None = None,
         reference_filter: ReferenceFilter = identity_filter,
         skin_distance: Callable[[np.ndarray], float] | None = None,
+        skin_normal: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         """`skin_distance(p)`: height of a base-frame point above the skin (the fitted
         model on a real site; the simulation may pass its skin). None: unknown, so the
-        approach limiter assumes contact and moves at `contact_speed`."""
+        approach limiter assumes contact and moves at `contact_speed`.
+        `skin_normal(p)`: outward skin normal under p; with it only the approach is slowed
+        and sliding along the skin keeps `free_speed`."""
         self.robot = robot
         self.model = model or RobotModel()
         self.config = config or FollowerCoreConfig()
         self.reference_filter = reference_filter
         self.skin_distance = skin_distance
+        self.skin_normal = skin_normal
         self.controller = CartesianImpedanceController.for_model(
             self.model, self.config.impedance
         )
@@ -161,8 +165,9 @@ class FollowerCore:
         distance = 0.0 if self.skin_distance is None else self.skin_distance(
             dynamics.tcp_position
         )
+        normal = None if self.skin_normal is None else self.skin_normal(dynamics.tcp_position)
         position, orientation = self.limiter.step(
-            np.array(check.position), check.orientation, distance
+            np.array(check.position), check.orientation, distance, normal
         )
         control = self.controller.compute(dynamics, position, quat_to_matrix(orientation))
         self.observer.update(dynamics, control.torque)

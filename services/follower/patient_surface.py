@@ -87,6 +87,11 @@ class HeightField:
         z = r.item(0, 2) * px + r.item(1, 2) * py + r.item(2, 2) * pz
         return z - self.elevation(x, y)
 
+    def normal_below(self, point: np.ndarray) -> np.ndarray:
+        """Outward skin normal (base frame) under a base-frame point, for the limiter."""
+        local = self.to_patch(point)
+        return self.surface_normal(float(local[0]), float(local[1]))
+
     def surface_normal(self, x: float, y: float, step: float = 0.003) -> np.ndarray:
         """Outward unit normal of the skin at patch (x, y), in the base frame."""
         dhdx = (self.elevation(x + step, y) - self.elevation(x - step, y)) / (2 * step)

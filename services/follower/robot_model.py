@@ -84,9 +84,10 @@ class RobotModel:
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
         # one call: forward kinematics, the frame's Jacobian and data.oMf[tcp]
-        jac = pin.computeFrameJacobian(model, data, q, self.tcp_frame_id, self._frame).copy()
-        mass = pin.crba(model, data, q).copy()  # Pinocchio 4 fills both triangles
-        nle = pin.nonLinearEffects(model, data, q, dq).copy()
+        # Pinocchio returns copies (not views of Data) and, in 4.x, fills both triangles of M
+        jac = pin.computeFrameJacobian(model, data, q, self.tcp_frame_id, self._frame)
+        mass = pin.crba(model, data, q)
+        nle = pin.nonLinearEffects(model, data, q, dq)
         chol_m, info = lapack.dpotrf(mass, lower=1, clean=1)
         if info != 0:
             raise np.linalg.LinAlgError("mass matrix is not positive definite")

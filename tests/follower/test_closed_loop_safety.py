@@ -35,9 +35,12 @@ def press_target(depth_m: float) -> np.ndarray:
 
 
 class Scenario:
-    def __init__(self, scene, model, q_touch, config=None, reference_filter=None):
+    def __init__(self, scene, model, q_touch, config=None, reference_filter=None,
+                 with_normal=False):
         self.sim = SimRobot(scene, q0=q_touch)
         kwargs = {} if reference_filter is None else {"reference_filter": reference_filter}
+        if with_normal:
+            kwargs["skin_normal"] = SKIN.normal_below
         self.core = FollowerCore(self.sim, model, config, skin_distance=SKIN.distance,
                                  **kwargs)
         self.leader = ScriptedLeader()
@@ -182,3 +185,19 @@ def test_controller_input_validation_catches_what_the_filter_produces(
     assert ("controller_input_non_finite", "fault") in run.transitions
     assert run.modes[-1] == "fault"
     run.check_force("filter NaN")
+
+
+def test_sliding_along_the_skin_keeps_the_force_bounded(scene, model, q_touch):
+    """With the skin normal known, sliding 3 cm along the chest 5 mm deep is not slowed to
+    the approach speed, and the pressing force stays bounded."""
+    run = Scenario(scene, model, q_touch, with_normal=True)
+    run.press()
+    for k in range(700):
+        lateral = 0.03 * min(k / 300, 1.0)
+        target = SKIN.surface_point(-lateral, 0.0) - 0.005 * SKIN.outward_normal
+        run.cycle(run.leader.command(run.now, target, QUAT))
+    # patch x = −base y. At the 2 cm/s approach speed 0.7 s would cover at most 14 mm;
+    # friction (0.2 × 3 N) and the slowest impedance mode (6 rad/s) leave < 2.5 mm behind
+    assert run.sim.tcp_pose()[0][1] == pytest.approx(0.03, abs=0.0025)
+    assert 1.5 < run.force_now() < 4.5
+    run.check_force("sliding")
