@@ -55,13 +55,26 @@ def _wait_line(proc: subprocess.Popen[str], text: str, timeout_s: float) -> str:
     raise RuntimeError(f"no {text!r} within {timeout_s} s")
 
 
-def run(duration_s: float = 60.0, keys: int = 5, rate_hz: int = 1000) -> dict[str, Any]:
+def run(
+    duration_s: float = 60.0,
+    keys: int = 5,
+    rate_hz: int = 1000,
+    rt_priority: int | None = None,
+    congestion: str = "drop",
+) -> dict[str, Any]:
+    """`rt_priority`: both processes under SCHED_FIFO (as `--rt-priority` sites run);
+    `congestion`: "drop" is the live control-stream QoS, "block" takes Zenoh's own drops
+    out of the count, leaving what the recorder loses."""
+    if congestion not in ("drop", "block"):
+        raise ValueError("congestion must be drop or block")
     port = _free_port()
+    rt = [] if rt_priority is None else ["--rt-priority", str(rt_priority)]
     with tempfile.TemporaryDirectory(prefix="pleura-bench-record-") as tmp:
         path = Path(tmp) / "bench.mcap"
         publisher = subprocess.Popen(
             _python("-m", "services.bench.record", "--publish", "--port", str(port),
-                    "--duration", str(duration_s), "--keys", str(keys), "--rate", str(rate_hz)),
+                    "--duration", str(duration_s), "--keys", str(keys), "--rate", str(rate_hz),
+                    "--congestion", congestion, *rt),
             cwd=ROOT, env=_env(), stdout=subprocess.PIPE, text=True,
         )
         recorder = None
@@ -70,7 +83,8 @@ def run(duration_s: float = 60.0, keys: int = 5, rate_hz: int = 1000) -> dict[st
             recorder = subprocess.Popen(
                 _python("-m", "services.cli", "record", "-o", str(path),
                         "--keys", f"{KEY_PREFIX}/**",
-                        "--connect", f"tcp/127.0.0.1:{port}", "--listen", "tcp/127.0.0.1:0"),
+                        "--connect", f"tcp/127.0.0.1:{port}", "--listen", "tcp/127.0.0.1:0",
+                        *rt),
                 cwd=ROOT, env=_env(), stdout=subprocess.PIPE, text=True,
             )
             _wait_line(recorder, "(ready)", 30)
@@ -94,7 +108,9 @@ def run(duration_s: float = 60.0, keys: int = 5, rate_hz: int = 1000) -> dict[st
         "queue_max": int(rec_summary["queue_max"]),
         "mb_per_min": round(size / 1e6 / (duration_s / 60.0), 3),
     }
-    print(f"publisher: {keys} keys x {rate_hz} Hz for {duration_s:.0f} s, sent {sent}, "
+    mode = "normal scheduling" if rt_priority is None else f"SCHED_FIFO {rt_priority}"
+    mode += f", congestion {congestion}"
+    print(f"publisher ({mode}): {keys} keys x {rate_hz} Hz for {duration_s:.0f} s, sent {sent}, "
           f"loop deadline misses {sent_info['loop_miss_pct']:.3f} %")
     print(f"recorder: received {rec_summary['received']}, written {written}, "
           f"queue dropped {rec_summary['dropped']}, "
@@ -117,23 +133,34 @@ def _count(path: Path) -> int:
     )
 
 
-def publish(port: int, duration_s: float, keys: int, rate_hz: int) -> None:
+def publish(
+    port: int,
+    duration_s: float,
+    keys: int,
+    rate_hz: int,
+    rt_priority: int | None = None,
+    congestion: str = "drop",
+) -> None:
     """The publisher process: `keys` LeaderCommand streams at `rate_hz` each."""
     import zenoh
 
     from schemas import LeaderCommand, encode, encoding_for
     from services.site.qos import StreamKind, publisher_qos
-    from services.site.rate_loop import FixedRateLoop
+    from services.site.rate_loop import FixedRateLoop, make_thread_realtime
     from services.site.site import new_epoch
     from services.site.zenoh_config import TransportOptions, open_session
 
+    if rt_priority is not None:  # before the session: Zenoh's threads inherit it
+        make_thread_realtime(rt_priority)
     options = TransportOptions(mode="peer", listen=[f"tcp/127.0.0.1:{port}"])
     epoch = new_epoch()
+    qos = publisher_qos(StreamKind.CONTROL)
+    if congestion == "block":
+        qos["congestion_control"] = zenoh.CongestionControl.BLOCK
     encoding = zenoh.Encoding(encoding_for(LeaderCommand))
     with open_session(options) as session:
         pubs = [
-            session.declare_publisher(f"{KEY_PREFIX}/{i}", encoding=encoding,
-                                      **publisher_qos(StreamKind.CONTROL))
+            session.declare_publisher(f"{KEY_PREFIX}/{i}", encoding=encoding, **qos)
             for i in range(keys)
         ]
         print("listening", flush=True)
@@ -171,11 +198,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--keys", type=int, default=5)
     parser.add_argument("--rate", type=int, default=1000)
+    parser.add_argument("--rt-priority", type=int, default=None)
+    parser.add_argument("--congestion", choices=["drop", "block"], default="drop")
     args = parser.parse_args(argv)
     if args.publish:
-        publish(args.port, args.duration, args.keys, args.rate)
+        publish(args.port, args.duration, args.keys, args.rate, args.rt_priority,
+                args.congestion)
     else:
-        run(args.duration, args.keys, args.rate)
+        run(args.duration, args.keys, args.rate, args.rt_priority, args.congestion)
     return 0
 
 

@@ -61,6 +61,7 @@ def run_record(args: argparse.Namespace) -> int:
         chunk_interval_s=args.chunk_interval,
         compression=args.compression,
         throttle_s=args.throttle_ms / 1e3,
+        rt_priority=getattr(args, "rt_priority", None),
     )
     done = threading.Event()
     recorder = Recorder(options)

@@ -24,6 +24,7 @@ from schemas import SessionKeys
 from services.recorder.mcap_sink import McapSink
 from services.recorder.run_metadata import RunMetadata
 from services.recorder.sample_queue import RawSample, SampleQueue
+from services.site.rate_loop import make_thread_realtime
 from services.site.zenoh_config import TransportOptions, open_session
 
 log = logging.getLogger("pleura.recorder")
@@ -49,6 +50,8 @@ class RecorderOptions:
     query_timeout_s: float = 2.0
     site_name: str = "recorder"
     """Liveliness token `pleura/{session}/alive/{site_name}` (only with a session)."""
+    rt_priority: int | None = None
+    """Run the recorder, its Zenoh threads included, under SCHED_FIFO (opt-in, Linux)."""
     throttle_s: float = 0.0
     """Sleep per written sample: simulates a slow disk (tests of the full-queue count)."""
 
@@ -85,6 +88,8 @@ class Recorder:
     # -- lifetime -----------------------------------------------------------------------
     def start(self) -> Recorder:
         opts = self.options
+        if opts.rt_priority is not None:  # first: the threads started below inherit it
+            make_thread_realtime(opts.rt_priority)
         self.sink = McapSink(
             opts.output,
             chunk_size=opts.chunk_size,
