@@ -12,6 +12,7 @@ frame, e.g. a synthetic subject's ground-truth skin).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,18 +80,43 @@ class HeightField:
         An approximation of the Euclidean distance, exact on the flat central chest; the
         approach-speed limiter only needs it to slow down in time.
         """
-        px, py, pz = (float(point[0]) - self.center.item(0), float(point[1]) -
-                      self.center.item(1), float(point[2]) - self.center.item(2))
-        r = self.rotation
-        x = r.item(0, 0) * px + r.item(1, 0) * py + r.item(2, 0) * pz
-        y = r.item(0, 1) * px + r.item(1, 1) * py + r.item(2, 1) * pz
-        z = r.item(0, 2) * px + r.item(1, 2) * py + r.item(2, 2) * pz
+        x, y, z = self._local(point)
         return z - self.elevation(x, y)
 
     def normal_below(self, point: np.ndarray) -> np.ndarray:
-        """Outward skin normal (base frame) under a base-frame point, for the limiter."""
-        local = self.to_patch(point)
-        return self.surface_normal(float(local[0]), float(local[1]))
+        """Outward skin normal (base frame) under a base-frame point: the gradient of the
+        grid cell below it, in floats (the approach limiter asks every cycle)."""
+        x, y, _ = self._local(point)
+        rx, ry = self.half_extent
+        h = self.heights
+        nrow, ncol = h.shape
+        sx, sy = (ncol - 1) / (2 * rx), (nrow - 1) / (2 * ry)
+        fx = min(max((x + rx) * sx, 0.0), ncol - 1.000001)
+        fy = min(max((y + ry) * sy, 0.0), nrow - 1.000001)
+        j, i = int(fx), int(fy)
+        tx, ty = fx - j, fy - i
+        h00, h01 = h.item(i, j), h.item(i, j + 1)
+        h10, h11 = h.item(i + 1, j), h.item(i + 1, j + 1)
+        gx = ((1 - ty) * (h01 - h00) + ty * (h11 - h10)) * sx
+        gy = ((1 - tx) * (h10 - h00) + tx * (h11 - h01)) * sy
+        k = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
+        r = self.rotation
+        return np.array([
+            (-gx * r.item(0, 0) - gy * r.item(0, 1) + r.item(0, 2)) * k,
+            (-gx * r.item(1, 0) - gy * r.item(1, 1) + r.item(1, 2)) * k,
+            (-gx * r.item(2, 0) - gy * r.item(2, 1) + r.item(2, 2)) * k,
+        ])
+
+    def _local(self, point: np.ndarray) -> tuple[float, float, float]:
+        """Patch coordinates of a base-frame point, in floats."""
+        c, r = self.center, self.rotation
+        px, py, pz = (float(point[0]) - c.item(0), float(point[1]) - c.item(1),
+                      float(point[2]) - c.item(2))
+        return (
+            r.item(0, 0) * px + r.item(1, 0) * py + r.item(2, 0) * pz,
+            r.item(0, 1) * px + r.item(1, 1) * py + r.item(2, 1) * pz,
+            r.item(0, 2) * px + r.item(1, 2) * py + r.item(2, 2) * pz,
+        )
 
     def surface_normal(self, x: float, y: float, step: float = 0.003) -> np.ndarray:
         """Outward unit normal of the skin at patch (x, y), in the base frame."""

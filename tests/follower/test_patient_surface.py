@@ -97,3 +97,14 @@ def test_mujoco_collides_the_skin_where_the_heightfield_says(source: str):
         assert geom[0] == skin_geom
         hit = start + dist * direction
         assert abs(skin.distance(hit)) < 2e-4
+
+
+def test_normal_below_matches_the_surface_normal():
+    skin = default_chest_surface()
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        x, y = rng.uniform(-0.12, 0.12), rng.uniform(-0.18, 0.18)
+        above = skin.surface_point(x, y) + 0.02 * skin.outward_normal
+        fast, reference = skin.normal_below(above), skin.surface_normal(x, y)
+        assert np.linalg.norm(fast) == pytest.approx(1.0)
+        assert np.degrees(np.arccos(min(1.0, fast @ reference))) < 2.0
