@@ -158,7 +158,7 @@ class CartesianImpedanceController:
         bv = dot(dynamics.task_inertia_sqrt, v)
         wrench = self.stiffness * error
         spring_limited = self._limit_force(wrench, dynamics.tcp_rotation)
-        wrench += dot(bv * np.sqrt(w), dot(error_rate, bv))
+        wrench += dot(bv * np.sqrt(np.abs(w)), dot(error_rate, bv))  # abs: K may have zeros
         force_limited = self._limit_force(wrench, dynamics.tcp_rotation) or spring_limited
         tau0 = self._kn_target - self._kn * dynamics.q - self._dn * dynamics.dq
         # Jᵀ F + (I − Jᵀ Λ J M⁻¹) τ₀ = Jᵀ (F − Λ J M⁻¹ τ₀) + τ₀
