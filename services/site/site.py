@@ -450,6 +450,7 @@ class Site:
         )
         while not self._stop.wait(self.stats_period_s):
             try:
+                self.publish_network_settings()  # the settings in force, 1 Hz, for recordings
                 stats = self.statistics()
                 publisher.publish(
                     **{

@@ -38,6 +38,15 @@ class TransportOptions:
         return options
 
 
+PLEURA_DEFAULTS = {
+    # Zenoh queues 2 batches per priority by default; a briefly starved sender then drops
+    # 1 kHz control samples after 1 ms. Eight batches ride out a few ms of starvation.
+    "transport/link/tx/queue/size/real_time": 8,
+    "transport/link/tx/queue/size/interactive_high": 4,
+}
+"""What the deploy/ configs set too; applied when a site runs without a config file."""
+
+
 def build_config(options: TransportOptions) -> zenoh.Config:
     if options.config_file is not None:
         if not Path(options.config_file).exists():
@@ -45,6 +54,8 @@ def build_config(options: TransportOptions) -> zenoh.Config:
         config = zenoh.Config.from_file(str(options.config_file))
     else:
         config = zenoh.Config()
+        for key, value in PLEURA_DEFAULTS.items():
+            config.insert_json5(key, json.dumps(value))
     if options.mode is not None:
         if options.mode not in ("peer", "client", "router"):
             raise ValueError(f"mode must be peer, client or router, not {options.mode!r}")
