@@ -12,6 +12,7 @@ passes its ground truth, a real site the fitted anatomy model.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,7 +58,7 @@ class ApproachLimiter:
 
     def step(
         self,
-        target_position: np.ndarray,
+        target_position: Sequence[float],
         target_orientation: Quaternion,
         skin_distance: float,
         skin_normal: np.ndarray | None = None,

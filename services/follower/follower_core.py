@@ -149,7 +149,7 @@ class FollowerCore:
             self.gate.receive(command, receive_ns)
         gate = self.gate.step(now_ns, dynamics.tcp_position, tcp_orientation, estop)
         transitions = gate.transitions
-        if any(t.mode in ("estop", "fault") for t in transitions):
+        if transitions and any(t.mode in ("estop", "fault") for t in transitions):
             # stop at once: no rate limiting between the frozen reference and the arm
             self.validator.reset(gate.position, gate.orientation)
             self.limiter.reset(np.array(gate.position), gate.orientation)
@@ -167,7 +167,7 @@ class FollowerCore:
         )
         normal = None if self.skin_normal is None else self.skin_normal(dynamics.tcp_position)
         position, orientation = self.limiter.step(
-            np.array(check.position), check.orientation, distance, normal
+            check.position, check.orientation, distance, normal
         )
         control = self.controller.compute(dynamics, position, quat_to_matrix(orientation))
         self.observer.update(dynamics, control.torque)
