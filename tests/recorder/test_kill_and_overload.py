@@ -12,6 +12,7 @@ from mcap.records import Channel, Message
 
 from schemas import LeaderCommand, SessionKeys, decode
 from services.recorder.recovery import ReadState, read_records
+from services.site.qos import StreamKind
 from services.site.site import Site
 
 from .support import CliProcess, endpoint_args, free_port, hub, metadata, paced, run_cli, wait_alive
@@ -34,7 +35,8 @@ def test_sigkilled_recording_is_readable_and_recoverable(tmp_path):
         recorder = _start_recorder(path, port, "--chunk-interval", "0.2")
         try:
             wait_alive(site.session, KEYS.alive("recorder"))
-            cmd = site.publisher(KEYS.leader_cmd, LeaderCommand)
+            # EVENT QoS (BLOCK): no Zenoh drops on this shared machine, so any hole is the file's
+            cmd = site.publisher(KEYS.leader_cmd, LeaderCommand, StreamKind.EVENT)
             sent_ns: list[int] = []
 
             def tick(i: int) -> None:
@@ -95,7 +97,7 @@ def test_a_full_queue_is_counted(tmp_path):
                                    "--queue-size", "8", "--throttle-ms", "5")
         try:
             wait_alive(site.session, KEYS.alive("recorder"))
-            cmd = site.publisher(KEYS.leader_cmd, LeaderCommand)
+            cmd = site.publisher(KEYS.leader_cmd, LeaderCommand, StreamKind.EVENT)
             paced(400, 1000.0, lambda i: cmd.publish(position=(0.0, 0.0, 0.3),
                                                      orientation=(1.0, 0.0, 0.0, 0.0)))
             time.sleep(0.5)

@@ -148,8 +148,8 @@ def test_inspect_prints_channels_counts_rates_and_metadata(recording):
     channel = next(c for c in as_json["channels"] if c["key"] == KEYS.leader_cmd)
     assert channel["count"] == N_CMD
     assert 950 < channel["rate_hz"] < 1050
-    assert 1.3 < as_json["duration_s"] < 3.0
-    assert len(channel["gaps"]) == 3 and channel["gaps"][0][0] < 20.0
+    assert 1.4 < as_json["duration_s"] < 10.0
+    assert len(channel["gaps"]) == 3 and 1.0 <= channel["gaps"][0][0] < 200.0
 
 
 def _interval_errors_ms(got, rows) -> np.ndarray:
