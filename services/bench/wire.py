@@ -101,7 +101,7 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
 
             def on_raw(sample: zenoh.Sample) -> None:
                 now = time.monotonic_ns()
-                seq = int.from_bytes(sample.payload.to_bytes()[:8], "little")
+                seq = int.from_bytes(sample.payload.to_bytes()[:8], "little", signed=True)
                 sent = raw_sent.pop(seq, None)
                 if sent is not None:
                     raw_rtt.append((now - sent) / 1e3)
@@ -112,15 +112,27 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             site.session.declare_subscriber(RAW_PONG, on_raw)
             site.subscribe(site.keys.follower_state, FollowerState, on_state)
             cmd_pub = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
-            time.sleep(1.0)  # let the peers connect and declarations propagate
             pad = bytes(ping_size - 8)
             fields = _command_fields()
+            # Warm up until both kinds of pong come back, then measure from a clean slate.
+            deadline = time.monotonic() + 20.0
+            k = -1
+            while (not raw_rtt or not pleura_rtt) and time.monotonic() < deadline:
+                raw_sent[k] = time.monotonic_ns()
+                raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
+                cmd_pub.send(**fields)
+                k -= 1
+                time.sleep(0.01)
+            time.sleep(0.2)
+            raw_sent.clear()
+            raw_rtt.clear()
+            pleura_rtt.clear()
 
             def cycle(k: int, deadline_ns: int) -> None:
                 nonlocal pleura_sent
                 if k % 2 == 0:
                     raw_sent[k] = time.monotonic_ns()
-                    raw_pub.put(k.to_bytes(8, "little") + pad)
+                    raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
                 else:
                     cmd_pub.send(**fields)
                     pleura_sent += 1
