@@ -106,12 +106,15 @@ class FollowerCore:
         reference_filter: ReferenceFilter = identity_filter,
         skin_distance: Callable[[np.ndarray], float] | None = None,
         skin_normal: Callable[[np.ndarray], np.ndarray] | None = None,
+        follower_epoch: int | None = None,
     ) -> None:
         """`skin_distance(p)`: height of a base-frame point above the skin (the fitted
         model on a real site; the simulation may pass its skin). None: unknown, so the
         approach limiter assumes contact and moves at `contact_speed`.
         `skin_normal(p)`: outward skin normal under p; with it only the approach is slowed
-        and sliding along the skin keeps `free_speed`."""
+        and sliding along the skin keeps `free_speed`.
+        `follower_epoch`: the epoch this follower publishes FollowerState with, so that RTT
+        samples come only from echoes of our own states."""
         self.robot = robot
         self.model = model or RobotModel()
         self.config = config or FollowerCoreConfig()
@@ -127,7 +130,7 @@ class FollowerCore:
         state = robot.read_state()
         position, rotation = self.model.tcp_pose(state.q)
         orientation = matrix_to_quat(rotation)
-        self.gate = SafetyGate(position, orientation, self.config.safety)
+        self.gate = SafetyGate(position, orientation, self.config.safety, follower_epoch)
         self.validator = ReferenceValidator(position, orientation, self.config.safety.reference)
         self.limiter = ApproachLimiter(
             position, orientation, self.config.approach, robot.control_period_s

@@ -102,8 +102,12 @@ class SafetyGate:
         position: Sequence[float],
         orientation: Sequence[float],
         config: SafetyConfig | None = None,
+        follower_epoch: int | None = None,
     ) -> None:
+        """`follower_epoch`: this follower's own sender epoch; echoes of another epoch (a
+        state of a previous follower process) give no RTT sample."""
         self.config = config or SafetyConfig()
+        self.follower_epoch = follower_epoch
         self.monitor = ConnectionQualityMonitor(self.config.link)
         self.mode: FollowerMode = "idle"
         self.position: Vector3 = tuple(float(v) for v in position)  # type: ignore[assignment]
@@ -142,9 +146,13 @@ class SafetyGate:
             check.position, check.orientation, bool(command.engaged), receive_ns,
             epoch, seq, int(command.send_time_ns),
         )
+        echo_send = int(getattr(command, "echo_send_time_ns", 0))
+        if self.follower_epoch is not None and getattr(command, "echo_epoch", None) != (
+            self.follower_epoch
+        ):
+            echo_send = 0
         self.monitor.on_command(
-            receive_ns, seq, int(getattr(command, "echo_send_time_ns", 0)),
-            int(getattr(command, "echo_age_ns", 0)),
+            receive_ns, seq, echo_send, int(getattr(command, "echo_age_ns", 0))
         )
         return None
 

@@ -248,3 +248,17 @@ def test_reference_validator_counts_and_keeps_the_last_safe_reference():
     check = validator((0.5002, 0, 0.5), Q)
     assert validator.rejections == {"non_finite": 1, "quaternion_norm": 1}
     assert check.ok and validator.position == (0.5002, 0.0, 0.5)
+
+
+def test_rtt_comes_only_from_echoes_of_our_own_epoch():
+    gate = SafetyGate(START, Q, follower_epoch=77)
+    leader = Leader()
+    now = T0
+    for k in range(300):
+        command = leader.command(now)
+        command.echo_epoch = 76 if k < 150 else 77  # first an old follower's states
+        gate.receive(command, now)
+        now += MS
+    stats = gate.monitor.statistics(now - MS)
+    assert stats.rtt_s == pytest.approx(0.002)
+    assert len(gate.monitor._rtts) == 150
