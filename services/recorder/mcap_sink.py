@@ -177,5 +177,10 @@ class McapSink:
         self.finished = True
 
     @property
+    def chunks_total(self) -> int:
+        """Chunks written so far plus the open one (what the finished file will hold)."""
+        return self.chunks + (0 if self._chunk_opened_ns is None or self.finished else 1)
+
+    @property
     def bytes_written(self) -> int:
         return self._file.tell()

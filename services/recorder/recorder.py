@@ -260,7 +260,7 @@ class Recorder:
             "queue_max": self.queue.depth_max,
             "queue_size": self.queue.maxsize,
             "write_errors": self.write_errors,
-            "chunks": sink.chunks,
+            "chunks": sink.chunks_total,
             "duration_s": round((time.monotonic_ns() - self.meta.mono_start_ns) / 1e9, 3),
             "sessions": sorted(self.meta.sessions),
             "sites": sorted(self.meta.sites),
