@@ -8,14 +8,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
-from vf_tube_cases import Tube, random_tube, tube_signed_distance
+from vf_tube_cases import Tube, make_fixture, random_tube, tube_signed_distance
 
 from services.vf.params import VFParams
 from services.vf.position_fixture import PositionFixture
-from services.vf.qp_solver import make_solver
-from services.vf.triangle_index import TriangleIndex
-from services.vf.tube_interior import TubeInterior
-from services.vf.tube_topology import V0, V1, TubeTopology
 
 PARAMS = VFParams()
 R = PARAMS.probe_radius_m
@@ -29,14 +25,6 @@ SETTINGS = settings(
     derandomize=True,
     phases=(Phase.explicit, Phase.generate),  # report the failing example; no slow shrink
 )
-
-
-def make_fixture(tubes: list[Tube], solver: str = "daqp") -> PositionFixture:
-    topo = TubeTopology.build([t.mesh() for t in tubes], [101 + i for i in range(len(tubes))])
-    corners = topo.tri_data[:, V0:V1].reshape(-1, 3, 3)
-    index = TriangleIndex.build(corners, PARAMS.lookup_radius_m, PARAMS.index_cell_m)
-    interior = TubeInterior.build(corners, PARAMS.interior_voxel_m)
-    return PositionFixture(topo, index, interior, PARAMS, make_solver(solver, PARAMS.max_rows))
 
 
 def run(fx: PositionFixture, refs: np.ndarray, dt: float = 0.001) -> np.ndarray:

@@ -13,9 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.vf.params import VFParams
+from services.vf.position_fixture import PositionFixture
+from services.vf.qp_solver import make_solver
 from services.vf.synthetic_anatomy import tube_mesh
+from services.vf.triangle_index import TriangleIndex
+from services.vf.tube_interior import TubeInterior
+from services.vf.tube_topology import V0, V1, TubeTopology
 
 UP = np.array([0.0, 0.0, 1.0])
+_PARAMS = VFParams()
 
 
 @dataclass
@@ -105,3 +112,11 @@ def random_tube(rng: np.random.Generator, y0: float = 0.0) -> Tube:
         n_around=32,
         samples=int(length / 0.002) + 1,
     )
+
+
+def make_fixture(tubes: list[Tube], solver: str = "daqp") -> PositionFixture:
+    topo = TubeTopology.build([t.mesh() for t in tubes], [101 + i for i in range(len(tubes))])
+    corners = topo.tri_data[:, V0:V1].reshape(-1, 3, 3)
+    index = TriangleIndex.build(corners, _PARAMS.lookup_radius_m, _PARAMS.index_cell_m)
+    interior = TubeInterior.build(corners, _PARAMS.interior_voxel_m)
+    return PositionFixture(topo, index, interior, _PARAMS, make_solver(solver, _PARAMS.max_rows))
