@@ -46,7 +46,9 @@ def crossing_trajectory(steps: int, dt: float = 0.001) -> list[tuple[tuple, tupl
 
 
 def _mul(a: tuple, b: tuple) -> tuple:
-    return tuple(sum(a[3 * i + k] * b[3 * k + j] for k in range(3)) for i in range(3) for j in range(3))
+    return tuple(
+        sum(a[3 * i + k] * b[3 * k + j] for k in range(3)) for i in range(3) for j in range(3)
+    )
 
 
 def _time_steps(vf: VirtualFixtures, traj: list, warmup: int = 200) -> dict[str, Any]:
@@ -114,7 +116,7 @@ def run(
     }
     if fine_mesh:
         # n_around × (samples − 1) × 2 × 10 tubes ≈ fine_triangles
-        n_around = max(16, int(round(math.sqrt(fine_triangles / 100.0))))
+        n_around = max(16, round(math.sqrt(fine_triangles / 100.0)))
         samples = int(fine_triangles / (20 * n_around)) + 1
         fine = synthetic_model(n_around=n_around, samples=samples, model_id="synthetic-1m")
         t0 = time.perf_counter()
