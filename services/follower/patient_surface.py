@@ -39,6 +39,12 @@ class HeightField:
     heights: np.ndarray
     base_thickness: float = 0.05
 
+    def __post_init__(self) -> None:
+        # float copies for the per-cycle queries (numpy scalar access costs ~0.5 µs each)
+        object.__setattr__(self, "_c", tuple(np.asarray(self.center, float).tolist()))
+        object.__setattr__(self, "_r", np.asarray(self.rotation, float).tolist())
+        object.__setattr__(self, "_h", np.asarray(self.heights, float).tolist())
+
     @property
     def nrow(self) -> int:
         return self.heights.shape[0]
@@ -60,15 +66,16 @@ class HeightField:
 
         Plain floats: the approach limiter asks for it every cycle."""
         rx, ry = self.half_extent
-        ncol, nrow = self.heights.shape[1], self.heights.shape[0]
+        h = self._h
+        nrow, ncol = len(h), len(h[0])
         fx = min(max((x + rx) / (2 * rx) * (ncol - 1), 0.0), ncol - 1.000001)
         fy = min(max((y + ry) / (2 * ry) * (nrow - 1), 0.0), nrow - 1.000001)
         j, i = int(fx), int(fy)
         tx, ty = fx - j, fy - i
-        h = self.heights
-        h00, h01 = h.item(i, j), h.item(i, j + 1)
-        h10, h11 = h.item(i + 1, j), h.item(i + 1, j + 1)
-        return (1 - ty) * ((1 - tx) * h00 + tx * h01) + ty * ((1 - tx) * h10 + tx * h11)
+        row0, row1 = h[i], h[i + 1]
+        return (1 - ty) * ((1 - tx) * row0[j] + tx * row0[j + 1]) + ty * (
+            (1 - tx) * row1[j] + tx * row1[j + 1]
+        )
 
     def surface_point(self, x: float, y: float) -> np.ndarray:
         """The skin point at patch (x, y), in the base frame."""
@@ -88,34 +95,35 @@ class HeightField:
         grid cell below it, in floats (the approach limiter asks every cycle)."""
         x, y, _ = self._local(point)
         rx, ry = self.half_extent
-        h = self.heights
-        nrow, ncol = h.shape
+        h = self._h
+        nrow, ncol = len(h), len(h[0])
         sx, sy = (ncol - 1) / (2 * rx), (nrow - 1) / (2 * ry)
         fx = min(max((x + rx) * sx, 0.0), ncol - 1.000001)
         fy = min(max((y + ry) * sy, 0.0), nrow - 1.000001)
         j, i = int(fx), int(fy)
         tx, ty = fx - j, fy - i
-        h00, h01 = h.item(i, j), h.item(i, j + 1)
-        h10, h11 = h.item(i + 1, j), h.item(i + 1, j + 1)
+        h00, h01 = h[i][j], h[i][j + 1]
+        h10, h11 = h[i + 1][j], h[i + 1][j + 1]
         gx = ((1 - ty) * (h01 - h00) + ty * (h11 - h10)) * sx
         gy = ((1 - tx) * (h10 - h00) + tx * (h11 - h01)) * sy
         k = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
-        r = self.rotation
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._r
         return np.array([
-            (-gx * r.item(0, 0) - gy * r.item(0, 1) + r.item(0, 2)) * k,
-            (-gx * r.item(1, 0) - gy * r.item(1, 1) + r.item(1, 2)) * k,
-            (-gx * r.item(2, 0) - gy * r.item(2, 1) + r.item(2, 2)) * k,
+            (-gx * r00 - gy * r01 + r02) * k,
+            (-gx * r10 - gy * r11 + r12) * k,
+            (-gx * r20 - gy * r21 + r22) * k,
         ])
 
     def _local(self, point: np.ndarray) -> tuple[float, float, float]:
         """Patch coordinates of a base-frame point, in floats."""
-        c, r = self.center, self.rotation
-        px, py, pz = (float(point[0]) - c.item(0), float(point[1]) - c.item(1),
-                      float(point[2]) - c.item(2))
+        cx, cy, cz = self._c
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._r
+        px, py, pz = point.tolist() if isinstance(point, np.ndarray) else point
+        px, py, pz = px - cx, py - cy, pz - cz
         return (
-            r.item(0, 0) * px + r.item(1, 0) * py + r.item(2, 0) * pz,
-            r.item(0, 1) * px + r.item(1, 1) * py + r.item(2, 1) * pz,
-            r.item(0, 2) * px + r.item(1, 2) * py + r.item(2, 2) * pz,
+            r00 * px + r10 * py + r20 * pz,
+            r01 * px + r11 * py + r21 * pz,
+            r02 * px + r12 * py + r22 * pz,
         )
 
     def surface_normal(self, x: float, y: float, step: float = 0.003) -> np.ndarray:

@@ -87,17 +87,37 @@ def validate_reference(
     cy = ly if py < ly else uy if py > uy else py
     cz = lz if pz < lz else uz if pz > uz else pz
     clamped = cx != px or cy != py or cz != pz
-    dx, dy, dz = cx - prev_p[0], cy - prev_p[1], cz - prev_p[2]
+    return bound_step((cx, cy, cz), quat, prev_p, prev_q, limits, step_limit, clamped)
+
+
+def bound_step(
+    position: Vector3,
+    orientation: Quaternion,
+    previous_position: Vector3,
+    previous_orientation: Quaternion,
+    limits: ReferenceLimits,
+    step_limit: bool = True,
+    clamped: bool = False,
+) -> ReferenceCheck:
+    """The last two checks alone, for a reference already known finite, unit and inside
+    the box: reject beyond the hard jump bound, else approach at the per-cycle step."""
+    cx, cy, cz = position
+    px, py, pz = previous_position
+    dx, dy, dz = cx - px, cy - py, cz - pz
     distance = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if distance > limits.hard_jump_m or quat_angle(quat, prev_q) > limits.hard_jump_rad:
-        return ReferenceCheck(False, prev_p, prev_q, "jump", clamped)
+    if distance > limits.hard_jump_m or (
+        quat_angle(orientation, previous_orientation) > limits.hard_jump_rad
+    ):
+        return ReferenceCheck(False, previous_position, previous_orientation, "jump", clamped)
     if not step_limit:
-        return ReferenceCheck(True, (cx, cy, cz), quat, None, clamped)
+        return ReferenceCheck(True, position, orientation, None, clamped)
     limited = distance > limits.max_step_m
     if limited:
         k = limits.max_step_m / distance
-        cx, cy, cz = prev_p[0] + k * dx, prev_p[1] + k * dy, prev_p[2] + k * dz
-    quat, rot_limited = quat_step_toward(prev_q, quat, limits.max_rotation_step_rad)
+        cx, cy, cz = px + k * dx, py + k * dy, pz + k * dz
+    quat, rot_limited = quat_step_toward(
+        previous_orientation, orientation, limits.max_rotation_step_rad
+    )
     return ReferenceCheck(True, (cx, cy, cz), quat, None, clamped, limited or rot_limited)
 
 

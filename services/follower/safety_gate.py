@@ -44,6 +44,7 @@ from services.follower.connection_quality import (
 from services.follower.reference_validation import (
     ReferenceLimits,
     Vector3,
+    bound_step,
     validate_reference,
 )
 from services.follower.rotations import Quaternion, quat_normalise, quat_to_matrix
@@ -236,7 +237,8 @@ class SafetyGate:
             self._move_toward(self._retract_target, self.config.retract_speed_m_s * 1e-3)
 
     def _track(self, position: Vector3, orientation: Quaternion) -> None:
-        check = validate_reference(
+        # finite, unit and clamped since `receive`: only the jump bound and the step remain
+        check = bound_step(
             position, orientation, self.position, self.orientation, self.config.reference
         )
         if check.ok:
