@@ -132,3 +132,23 @@ def test_compute_is_fast_enough_for_1khz(model: RobotModel, q_home: np.ndarray):
     p50 = float(np.percentile(samples, 50)) * 1e6
     print(f"RobotModel.compute p50 {p50:.1f} µs")
     assert p50 < 250.0
+
+
+@pytest.mark.parametrize("patch_xy", [(0.09, 0.0), (-0.09, 0.0), (0.09, 0.09), (-0.09, 0.09)])
+def test_the_four_lus_points_of_the_default_chest_are_reachable(model, q_home, patch_xy):
+    """Mid-clavicular line (±9 cm), 4th and 2nd intercostal heights (0 and +9 cm): the
+    probe along the skin normal, within the joint limits with margin."""
+    from services.follower.patient_surface import default_chest_surface
+
+    skin = default_chest_surface()
+    point = skin.surface_point(*patch_xy)
+    z_tool = -skin.surface_normal(*patch_xy)
+    x_tool = np.cross(np.array([0.0, 0.0, 1.0]), z_tool)  # image lateral axis horizontal
+    x_tool /= np.linalg.norm(x_tool)
+    rotation = np.column_stack([x_tool, np.cross(z_tool, x_tool), z_tool])
+    q = model.inverse_kinematics(point, rotation, q_home, iterations=400)
+    reached, reached_r = model.tcp_pose(q)
+    assert np.linalg.norm(reached - point) < 1e-4
+    assert np.linalg.norm(pin.log3(rotation @ reached_r.T)) < 1e-3
+    margin = np.minimum(q - model.q_lower, model.q_upper - q)
+    assert margin.min() > math.radians(10)
