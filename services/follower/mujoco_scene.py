@@ -10,10 +10,13 @@ the contact would make the tissue stiffness depend on the grid and on where the 
 sits. Instead the skin patch is a body on a slide joint along its outward normal with a
 spring and damper: that joint is the tissue (lumped, linear, known), and the probe–skin
 contact itself is made stiff (solref 5 ms ≈ 5 physics steps, critically damped; solimp
-0.95–0.99) so it adds well under a millimetre. Defaults: 1500 N/m and 30 N·s/m on a
-0.2 kg patch, i.e. 3.3 mm at 5 N and 6.7 mm at 10 N ("a few mm at a few N", as soft
-tissue over the ribs under a probe) with a damping ratio of about 0.9, so impacts ring
-little. The patch is gravity-compensated, so only the probe loads the spring.
+0.95–0.99) so it adds almost nothing (measured < 0.01 mm at 10 N). Defaults: 1500 N/m and
+30 N·s/m on a 0.2 kg patch, i.e. 3.3 mm at 5 N and 6.7 mm at 10 N ("a few mm at a few N",
+as soft tissue over the ribs under a probe) with a damping ratio of about 0.9, so impacts
+ring little. The patch is gravity-compensated, so only the probe loads the spring.
+Limits of the lumped model: the whole patch moves, along its mean normal only (exact where
+the skin faces the robot, stiffer by 1/cos² of the angle where it is oblique), and the
+skin does not shear sideways; tests/follower/test_contact.py measures the stiffness.
 """
 
 from __future__ import annotations
