@@ -33,15 +33,22 @@ from services.follower.wrench_estimator import MomentumObserver
 
 
 class ReferenceFilter(Protocol):
-    """The virtual-fixture slot: safe reference in, constrained reference out."""
+    """The virtual-fixture slot: safe reference in, constrained reference out.
+
+    `now_ns` is the cycle's time (the filter owns no clock); `dynamics` the arm's state.
+    See `vf_filter.VirtualFixtureFilter` for the adapter of services.vf."""
 
     def __call__(
-        self, position: np.ndarray, orientation: Quaternion, dynamics: RobotDynamics
+        self,
+        position: np.ndarray,
+        orientation: Quaternion,
+        dynamics: RobotDynamics,
+        now_ns: int,
     ) -> tuple[np.ndarray, Quaternion]: ...
 
 
 def identity_filter(
-    position: np.ndarray, orientation: Quaternion, dynamics: RobotDynamics
+    position: np.ndarray, orientation: Quaternion, dynamics: RobotDynamics, now_ns: int
 ) -> tuple[np.ndarray, Quaternion]:
     return position, orientation
 
@@ -156,8 +163,11 @@ class FollowerCore:
             # stop at once: no rate limiting between the frozen reference and the arm
             self.validator.reset(gate.position, gate.orientation)
             self.limiter.reset(np.array(gate.position), gate.orientation)
+            reset_filter = getattr(self.reference_filter, "reset", None)
+            if reset_filter is not None:  # e.g. the fixtures' own constrained pose
+                reset_filter(np.array(gate.position), gate.orientation)
         filtered_p, filtered_q = self.reference_filter(
-            np.array(gate.position), gate.orientation, dynamics
+            np.array(gate.position), gate.orientation, dynamics, now_ns
         )
         check = self.validator(filtered_p, filtered_q)
         self._rejections_in_a_row = 0 if check.ok else self._rejections_in_a_row + 1

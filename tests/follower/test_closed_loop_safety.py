@@ -172,7 +172,7 @@ def test_controller_input_validation_catches_what_the_filter_produces(
 ):
     broken = {"on": False}
 
-    def reference_filter(position, orientation, dynamics):
+    def reference_filter(position, orientation, dynamics, now_ns):
         return (np.full(3, math.nan), orientation) if broken["on"] else (position, orientation)
 
     run = Scenario(scene, model, q_touch, reference_filter=reference_filter)

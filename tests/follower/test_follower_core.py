@@ -84,7 +84,7 @@ def test_without_a_sensor_the_wrench_is_the_observer_estimate(scene, model, q_to
 def test_the_reference_filter_slot_shapes_what_the_controller_tracks(scene, model, q_touch):
     offset = np.array([0.0, 0.004, 0.0])
 
-    def shift(position, orientation, dynamics):
+    def shift(position, orientation, dynamics, now_ns):
         return position + offset, orientation
 
     sim = SimRobot(scene, q0=q_touch)
@@ -138,3 +138,37 @@ def test_quaternion_helpers_round_trip_and_step():
     stepped, limited = quat_step_toward(a, b, 0.1)
     assert limited and quat_angle(a, stepped) == pytest.approx(0.1)
     assert quat_angle(stepped, b) == pytest.approx(0.9)
+
+
+def test_virtual_fixture_adapter_passes_time_and_keeps_the_result(scene, model, q_touch):
+    from types import SimpleNamespace
+
+    from services.follower.vf_filter import VirtualFixtureFilter
+
+    class HalfwayFixtures:
+        """Stands in for services.vf.VirtualFixtures: pulls the reference 3 mm back."""
+
+        def __init__(self):
+            self.times, self.resets = [], 0
+
+        def step(self, ref_position, ref_orientation, t):
+            self.times.append(t)
+            position = (ref_position[0] - 0.003, ref_position[1], ref_position[2])
+            return SimpleNamespace(position=position, orientation=ref_orientation)
+
+        def reset(self, position, orientation):
+            self.resets += 1
+
+    fixtures = HalfwayFixtures()
+    vf = VirtualFixtureFilter(fixtures)
+    sim = SimRobot(scene, q0=q_touch)
+    core = FollowerCore(sim, model, reference_filter=vf, skin_distance=SKIN.distance)
+    leader = ScriptedLeader()
+    now = 10 * MS
+    for _ in range(30):
+        result = core.cycle(now, [(leader.command(now, skin_point(), QUAT), now)])
+        now += MS
+    assert fixtures.times[-1] == pytest.approx((now - MS) * 1e-9)
+    assert vf.last.position[0] == pytest.approx(result.reference_position[0] - 0.003)
+    vf.reset(result.tcp_position, result.tcp_orientation)
+    assert fixtures.resets == 1 and vf.last is None
