@@ -19,6 +19,7 @@ import numpy as np
 
 import schemas
 from services.vf.params import VFParams
+from services.vf.position_tables import PositionTables
 from services.vf.skin_neighbourhood import SkinNeighbourhood
 from services.vf.triangle_index import TriangleIndex
 from services.vf.tube_interior import TubeInterior
@@ -29,6 +30,7 @@ _PARTS = {
     "index": TriangleIndex,
     "interior": TubeInterior,
     "skin": SkinNeighbourhood,
+    "tables": PositionTables,
 }
 
 
@@ -38,6 +40,7 @@ class FixtureGeometry:
     index: TriangleIndex
     interior: TubeInterior
     skin: SkinNeighbourhood
+    tables: PositionTables
     model_id: str
     lookup_radius_m: float
     """The index was built for this look-up radius; the fixture refuses another."""
@@ -72,9 +75,11 @@ class FixtureGeometry:
         topo = TubeTopology.build(tubes, rib_ids)
         corners = topo.tri_data[:, V0:V1].reshape(-1, 3, 3)
         r = p.lookup_radius_m
+        index = TriangleIndex.build(corners, r, p.index_cell_m)
         return cls(
             topology=topo,
-            index=TriangleIndex.build(corners, r, p.index_cell_m),
+            index=index,
+            tables=PositionTables.build(topo, index.origin, r),
             interior=TubeInterior.build(corners, p.interior_voxel_m),
             skin=SkinNeighbourhood.build(
                 skin_vertices,

@@ -29,10 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.vf.params import VFParams
+from services.vf.position_tables import PositionTables
 from services.vf.qp_solver import QPSolver
 from services.vf.triangle_index import TriangleIndex
 from services.vf.tube_interior import TubeInterior
-from services.vf.tube_topology import E0, E1, L0, L1, M0, M1, N0, N1, V0, V1, TubeTopology
+from services.vf.tube_topology import TubeTopology
 
 _MM = 1000.0  # the QP is solved in millimetres: order-one numbers for every back end
 
@@ -59,56 +60,8 @@ class PositionStep:
     failed: bool
 
 
-def affine_tables(
-    topology: TubeTopology, origin: np.ndarray, reach: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per triangle, affine functions of y = x − origin evaluated with one matmul per cycle.
-
-    sphere (T,4): −2c·y + |c|² − (reach + ρ)² ≤ −|y|²  ⇔  bounding sphere within reach.
-    affine (T,13,4), rows: s_j = (y − v_j)·m_j (inside edge j when ≥ 0), h = (y − v_0)·n,
-    τ_j = (y − v_j)·e_j/|e_j|², w_j = (y − v_j)·e_j, q_j = |y − v_j|² − |y|².
-    cp_affine (T·7,12): per feature k (0 face, 1-3 edge j, 4-6 vertex j) the 3×4 affine map
-    y ↦ y − CP_k(y) (face: n nᵀ(y − v_0); edge: (I − êêᵀ)(y − v_j); vertex: y − v_j).
-    """
-    td = topology.tri_data
-    t = td.shape[0]
-    v = td[:, V0:V1].reshape(t, 3, 3) - origin
-    e = td[:, E0:E1].reshape(t, 3, 3)
-    m = td[:, M0:M1].reshape(t, 3, 3)
-    n = td[:, N0:N1]
-    il = td[:, L0:L1]
-    c = v.mean(axis=1)
-    rho = np.linalg.norm(v - c[:, None, :], axis=2).max(axis=1)
-    sphere = np.concatenate(
-        [-2.0 * c, (np.einsum("ij,ij->i", c, c) - (reach + rho) ** 2)[:, None]], axis=1
-    )
-    g = np.zeros((t, 13, 4))
-    g[:, 0:3, :3] = m
-    g[:, 0:3, 3] = -np.einsum("tij,tij->ti", v, m)
-    g[:, 3, :3] = n
-    g[:, 3, 3] = -np.einsum("ij,ij->i", v[:, 0], n)
-    ve = np.einsum("tij,tij->ti", v, e)
-    g[:, 4:7, :3] = e * il[:, :, None]
-    g[:, 4:7, 3] = -ve * il
-    g[:, 7:10, :3] = e
-    g[:, 7:10, 3] = -ve
-    g[:, 10:13, :3] = -2.0 * v
-    g[:, 10:13, 3] = np.einsum("tij,tij->ti", v, v)
-    cp = np.zeros((t, 7, 3, 4))
-    nn = n[:, :, None] * n[:, None, :]
-    cp[:, 0, :, :3] = nn
-    cp[:, 0, :, 3] = -np.einsum("tij,tj->ti", nn, v[:, 0])
-    eye = np.eye(3)
-    for j in range(3):
-        u = e[:, j] * np.sqrt(il[:, j])[:, None]
-        pj = eye - u[:, :, None] * u[:, None, :]
-        cp[:, 1 + j, :, :3] = pj
-        cp[:, 1 + j, :, 3] = -np.einsum("tij,tj->ti", pj, v[:, j])
-        cp[:, 4 + j, :, :3] = eye
-        cp[:, 4 + j, :, 3] = -v[:, j]
-    return np.ascontiguousarray(sphere), g.reshape(t, 52), cp.reshape(t * 7, 12)
-
-
+_PREFILTER_ABOVE = 48
+"""Cells with more candidates than this are first cut down by bounding spheres."""
 _EMPTY_A = np.zeros((0, 3))
 _EMPTY_B = np.zeros(0)
 _EMPTY_I = np.zeros(0, dtype=np.int32)
@@ -122,6 +75,7 @@ class PositionFixture:
         interior: TubeInterior,
         params: VFParams,
         solver: QPSolver,
+        tables: PositionTables | None = None,
     ) -> None:
         self.params = params
         self.solver = solver
@@ -131,16 +85,14 @@ class PositionFixture:
         self._tri = topology.tri_data
         self._feat = topology.feat_id
         self._conv = topology.feat_convex
-        self._face_rib = topology.rib_ids[topology.face_tube].astype(np.int32)
         self._reach = params.lookup_radius_m
         self._origin = (float(index.origin[0]), float(index.origin[1]), float(index.origin[2]))
-        self._sphere, self._affine, self._cp_affine = affine_tables(
-            topology, index.origin, self._reach
-        )
-        conv7 = np.zeros((topology.n_triangles, 7), dtype=bool)
-        conv7[:, 1:] = topology.feat_convex
-        self._conv7 = conv7.reshape(-1)
-        self._ar = np.arange(max(index.max_per_cell, 1))
+        if tables is None:  # tests build small meshes in place; the follower ships them
+            tables = PositionTables.build(topology, index.origin, self._reach)
+        self._sphere, self._affine, self._cp_affine = tables.sphere, tables.affine, tables.cp
+        self._conv7 = tables.convex7
+        self._face_rib = tables.face_rib
+        self._ar = np.arange(max(index.max_count, 1))
         self._voxel_exact = interior.voxel * math.sqrt(3.0) / 2.0
         """Farther than this from the surface the voxel map's inside flag is exact."""
         self.x: tuple[float, float, float] | None = None
@@ -166,17 +118,19 @@ class PositionFixture:
         if cand.shape[0] == 0:
             return self._far_rows(x)
         x4 = np.array((px, py, pz, 1.0))
-        near = cand[(self._sphere.take(cand, axis=0) @ x4) <= -xx]
+        if cand.shape[0] > _PREFILTER_ABOVE:  # bounding spheres first (dense meshes)
+            near = cand[(self._sphere.take(cand, axis=0) @ x4) <= -xx]
+        else:
+            near = cand
         k = near.shape[0]
         if k == 0:
             return self._far_rows(x)
-        lt = (self._affine.take(near, axis=0).reshape(-1, 4) @ x4).reshape(k, 13).T
+        lt = (self._affine.take(near, axis=0).reshape(-1, 4) @ x4).reshape(k, 16).T
         h = lt[3]
         tau = lt[4:7]
-        q = lt[10:13]
         face = np.where(np.minimum(np.minimum(lt[0], lt[1]), lt[2]) >= 0.0, h * h - xx, np.inf)
-        edge = np.where((tau > 0.0) & (tau < 1.0), q - tau * lt[7:10], np.inf)
-        cands = np.concatenate((face[None], edge, q))  # 7 features: face, edges, vertices
+        edge = np.where(np.abs(tau) < 0.5, lt[13:16] - tau * lt[7:10], np.inf)
+        cands = np.concatenate((face[None], edge, lt[10:13]))  # face, edges, vertices
         f = cands.argmin(axis=0)
         d2 = cands[f, self._ar[:k]]  # |x − CP|² − |x|²
         n7 = near * 7
@@ -272,7 +226,7 @@ class PositionFixture:
             return self._accept((x[0] + dx, x[1] + dy, x[2] + dz), False, (), False, 0)
         step = np.array((dx, dy, dz))
         slack = a @ step - b
-        if slack.min() >= -1e-12:
+        if slack[slack.argmin()] >= -1e-12:  # the wanted step is feasible: no QP
             return self._accept((x[0] + dx, x[1] + dy, x[2] + dz), inside, (), inside, m)
         bound = max(s, float(b.max()))
         z = self.solver.solve(step * _MM, a, b * _MM, bound * _MM * (1.0 + 1e-9))
@@ -282,8 +236,7 @@ class PositionFixture:
         zx, zy, zz = float(z[0]), float(z[1]), float(z[2])
         if math.sqrt(zx * zx + zy * zy + zz * zz) > self._reach - prm.probe_radius_m:
             return self._fail(inside, m)  # would step past the look-up sphere: hold
-        tight = (a @ z - b) <= 1e-9
-        act = tuple(sorted({int(i) for i in ribs[tight] if i > 0}))
+        act = tuple(sorted(set(ribs[(a @ z - b) <= 1e-9].tolist()) - {0}))
         if inside and rows.nearest_rib and rows.nearest_rib not in act:
             act = tuple(sorted((*act, rows.nearest_rib)))
         return self._accept((x[0] + zx, x[1] + zy, x[2] + zz), True, act, inside, m)

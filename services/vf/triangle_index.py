@@ -24,6 +24,8 @@ class TriangleIndex:
     entries: np.ndarray  # triangle ids, grouped by cell, int32
     radius: float
     """Inflation: every triangle within this distance of a point in the cell is listed."""
+    max_count: int
+    """Most triangles listed in one cell (sizes the fixture's work arrays)."""
 
     @classmethod
     def build(cls, corners: np.ndarray, radius: float, cell: float) -> TriangleIndex:
@@ -31,7 +33,7 @@ class TriangleIndex:
         t = len(corners)
         if t == 0:
             return cls(np.zeros(3), cell, (1, 1, 1), np.zeros(2, np.int64), np.zeros(0, np.int32),
-                       radius)  # fmt: skip
+                       radius, 0)  # fmt: skip
         lo_pt = corners.min(axis=1) - radius
         hi_pt = corners.max(axis=1) + radius
         origin = lo_pt.min(axis=0) - cell
@@ -61,6 +63,7 @@ class TriangleIndex:
             starts=starts,
             entries=tri[order].astype(np.int32),
             radius=float(radius),
+            max_count=int(counts.max()),
         )
 
     def cell_of(self, x: float, y: float, z: float) -> int:
@@ -81,7 +84,3 @@ class TriangleIndex:
         if c < 0:
             return self.entries[:0]
         return self.entries[self.starts[c] : self.starts[c + 1]]
-
-    @property
-    def max_per_cell(self) -> int:
-        return int(np.diff(self.starts).max()) if len(self.starts) > 1 else 0

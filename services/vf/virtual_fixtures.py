@@ -118,7 +118,7 @@ class VirtualFixtures:
             raise ValueError("geometry was built for another look-up radius (other VFParams)")
         p = self.params
         pos = PositionFixture(geometry.topology, geometry.index, geometry.interior, p,
-                              self._solver)  # fmt: skip
+                              self._solver, geometry.tables)  # fmt: skip
         frame = IdealFrame(geometry.skin, p.slerp_step, p.nominal_dt_s, p.ideal_frame_refresh_m)
         if keep_state:
             pos.x = self._pos.x

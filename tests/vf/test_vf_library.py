@@ -130,7 +130,7 @@ def test_index_cost_does_not_grow_with_mesh_size():
         tube.n_around, tube.samples = n_around, samples
         v, f = tube.mesh()
         idx = TriangleIndex.build(v[f], PARAMS.lookup_radius_m, PARAMS.index_cell_m)
-        counts.append((len(f), idx.max_per_cell))
+        counts.append((len(f), idx.max_count))
     # 20× the triangles, candidates per cell grow with local density only, never with the
     # number of triangles elsewhere: compare with a global scan
     assert counts[1][1] < counts[1][0] / 50
