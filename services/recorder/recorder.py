@@ -34,6 +34,8 @@ ALIVE_ALL = "pleura/*/alive/*"
 METADATA_KEYS = ("pleura/*/settings/*", "pleura/*/net/*/settings", "pleura/*/anatomy/model")
 """Keys always followed for the metadata, recorded as messages only if `keys` covers them."""
 
+_BATCH = 2000
+
 
 @dataclass
 class RecorderOptions:
@@ -211,11 +213,14 @@ class Recorder:
             while True:
                 closing = self._closing.is_set()
                 item = self.queue.get(0.05)
+                batch = 0
                 while item is not None:
                     self._write(sink, item)
                     if throttle:
                         time.sleep(throttle)
-                    item = self.queue.get_nowait()
+                    batch += 1
+                    # Bounded batches: metadata and the chunk age are served under load too.
+                    item = self.queue.get_nowait() if batch < _BATCH else None
                 self._drain_side(sink)
                 sink.close_chunk_if_old()
                 if closing and self.queue.depth() == 0:
