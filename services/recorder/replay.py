@@ -18,6 +18,7 @@ import logging
 import os
 import queue
 import random
+import struct
 import sys
 import threading
 import time
@@ -28,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import zenoh
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from schemas import remap_session
@@ -126,7 +128,10 @@ class Replayer:
 
     # -- the file ---------------------------------------------------------------------------
     def _channels(self, reader: Any) -> dict[int, _Channel]:
-        summary = reader.get_summary()
+        try:
+            summary = reader.get_summary()
+        except (McapError, struct.error, ValueError):
+            summary = None  # a truncated file: no footer where the reader looks for it
         if summary is None:
             raise ValueError(
                 f"{self.options.path} has no summary (recording not finished?): "

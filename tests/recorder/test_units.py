@@ -140,3 +140,17 @@ def test_metadata_follows_the_latest_settings_and_ignores_repeats():
     assert meta.on_sample(key, fields(1.0, 2)) == []  # same content, new seq: nothing new
     assert '"gain": 2.0' in dict(meta.on_sample(key, fields(2.0, 3)))[SITE_SETTINGS]["s/leader"]
     assert meta.seeds["s/leader"] == "3"
+
+
+def test_replay_of_an_unfinished_file_points_to_recovery(tmp_path):
+    from services.recorder.replay import Replayer, ReplayOptions
+
+    path = tmp_path / "c.mcap"
+    sink = McapSink(path, chunk_size=500)
+    for i in range(1, 20):
+        sink.write("pleura/s/leader/cmd", encoding_for(LeaderCommand), _cmd(i), i, i)
+    sink.finish()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[:-200])
+    with pytest.raises(ValueError, match="--recover"):
+        Replayer(ReplayOptions(path=cut)).run()
