@@ -47,21 +47,32 @@ def build_anatomy_geometry(
     rib_parameters: RibCageParameters | None = None,
     rib_variation: RibVariation | None = None,
     tube_lambda: float = TUBE_LAMBDA,
+    torso_face_mask: np.ndarray | None = None,
 ) -> AnatomyGeometry:
+    """`torso_face_mask` selects the trunk's faces (no arms) for the rib layer's rays."""
     skin = SkinSurface(skin_vertices, skin_faces)
+    trunk = (
+        SkinSurface(skin_vertices, np.asarray(skin_faces)[torso_face_mask])
+        if torso_face_mask is not None
+        else skin
+    )
     frame = thorax_frame_from_body(
         joints,
         skin.vertices[landmark_vertex_ids["jugular_notch"]],
         skin.vertices[landmark_vertex_ids["navel"]],
     )
-    cage = build_rib_cage(skin, frame, rib_parameters, rib_variation)
+    cage = build_rib_cage(trunk, frame, rib_parameters, rib_variation)
     projected = {
-        (index, side): project_rib(cage.rib(index, side), skin, frame)
+        (index, side): project_rib(cage.rib(index, side), trunk, frame)
         for side in SIDES
         for index in range(1, 7)
     }
     tubes = {key: rib_tube(p, tube_lambda) for key, p in projected.items() if key[0] in TUBE_RIBS}
-    sites = locate_exam_sites(projected, skin, frame)
+    sites = locate_exam_sites(projected, trunk, frame)
+    if torso_face_mask is not None:
+        trunk_to_skin = np.flatnonzero(torso_face_mask)
+        for site in sites:
+            site.face = int(trunk_to_skin[site.face])
     centroids = skin.vertices[skin.faces].mean(axis=1)
     field = rib_direction_field(centroids, skin.face_normals, [projected[k] for k in tubes], frame)
     return AnatomyGeometry(

@@ -59,6 +59,8 @@ JOINTS_REPORTED: tuple[str, ...] = (
     "wrist.L",
 )
 
+ARM_BONE_PREFIXES: tuple[str, ...] = ("upperarm", "lowerarm", "wrist", "finger", "metacarpal")
+
 SHAPE_LABELS: tuple[str, ...] = ("gender", "age", "muscle", "weight", "height", "proportions")
 REFERENCE_MALE_SHAPE: tuple[float, ...] = (0.0, 0.7, 0.5, 0.5, 0.36, 0.5)
 """An adult male of about 1.75 m (Anny: gender 0 = male, age 2/3 = "young" adult)."""
@@ -99,6 +101,7 @@ class AnnyBodyModel:
         self._pivot = torch.as_tensor(PIVOT_ANNY, dtype=dtype)
         self._t_pose = self._solve_t_pose()
         self.landmark_vertex_ids = self._find_landmarks()
+        self.torso_face_mask = self._torso_faces()
 
     # ---- parameters ----------------------------------------------------------------------
     def default_parameters(self) -> BodyParameters:
@@ -187,6 +190,15 @@ class AnnyBodyModel:
                     current = deltas[0, i, :3, :3].double().numpy()
                     deltas[0, i, :3, :3] = torch.as_tensor(local @ current, dtype=self.dtype)
         return deltas
+
+    def _torso_faces(self) -> np.ndarray:
+        """Faces not carried by the arms: the chest wall the ribs are placed in and projected
+        on (in T-pose a ray through the axilla would otherwise run out along the arm)."""
+        arm = np.array([b.startswith(ARM_BONE_PREFIXES) for b in self.bone_labels])
+        weights = self._anny.vertex_bone_weights.double().numpy()
+        bones = self._anny.vertex_bone_indices.numpy()
+        arm_weight = (weights * arm[bones]).sum(axis=1)
+        return ~(arm_weight[self.faces] > 0.5).any(axis=1)
 
     @torch.no_grad()
     def _find_landmarks(self) -> dict[str, int]:

@@ -71,6 +71,8 @@ class BodyModel(Protocol):
     shape_labels: list[str]
     pose_bone_labels: list[str]
     landmark_vertex_ids: dict[str, int]
+    torso_face_mask: np.ndarray
+    """(F,) True on faces of the trunk (not the arms): where ribs are placed and projected."""
 
     def default_parameters(self) -> BodyParameters: ...
 

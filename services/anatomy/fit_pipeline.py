@@ -63,7 +63,11 @@ def fit_anatomy(
     t_fit = time.perf_counter()
     notify("ribs", 0.9, "rib cage, projection, tubes, exam points")
     geometry = build_anatomy_geometry(
-        result.vertices, model.faces, result.joints, model.landmark_vertex_ids
+        result.vertices,
+        model.faces,
+        result.joints,
+        model.landmark_vertex_ids,
+        torso_face_mask=model.torso_face_mask,
     )
     t_geometry = time.perf_counter()
     metrics: dict[str, float] = {

@@ -20,6 +20,9 @@ from services.anatomy.thorax_frame import ThoraxFrame
 
 CENTRE_LINE_SPACING_M = 0.003
 """Centre-line sample spacing: fine enough for the tube's chord error along the rib."""
+MAX_TISSUE_ALONG_RAY_M = 0.06
+"""A ray that travels further than this from the rib to the skin has left the chest wall (into
+the shoulder or the arm in T-pose): the projected course stops before it."""
 
 
 @dataclass
@@ -42,14 +45,15 @@ class ProjectedRib:
 
 
 def project_along_spine_rays(
-    points: np.ndarray, skin: SkinSurface, frame: ThoraxFrame
+    points: np.ndarray, skin: SkinSurface, frame: ThoraxFrame, allow_miss: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Skin points hit by the rays from the spine axis through `points`, and their faces."""
+    """Skin points hit by the rays from the spine axis through `points`, and their faces
+    (NaN points and face −1 for missed rays when `allow_miss`)."""
     origins = frame.closest_axis_point(points)
     directions = points - origins
     directions /= np.maximum(np.linalg.norm(directions, axis=1, keepdims=True), 1e-12)
     distance, face = skin.cast(origins, directions)
-    if not np.isfinite(distance).all():
+    if not np.isfinite(distance).all() and not allow_miss:
         raise ValueError("a spine-axis ray missed the skin")
     return origins + distance[:, None] * directions, face
 
@@ -85,10 +89,17 @@ def project_rib(
 ) -> ProjectedRib:
     """Project the anterior and lateral course of `rib` (up to `max_azimuth_deg`) on the skin."""
     keep = rib.azimuth_deg <= max_azimuth_deg
-    if keep.sum() < 6:
+    superior, _ = project_along_spine_rays(rib.superior[keep], skin, frame, allow_miss=True)
+    inferior, _ = project_along_spine_rays(rib.inferior[keep], skin, frame, allow_miss=True)
+    depth = np.maximum(
+        np.linalg.norm(superior - rib.superior[keep], axis=1),
+        np.linalg.norm(inferior - rib.inferior[keep], axis=1),
+    )
+    too_deep = np.flatnonzero(~(depth <= MAX_TISSUE_ALONG_RAY_M))
+    end = int(too_deep[0]) if len(too_deep) else len(depth)
+    superior, inferior = superior[:end], inferior[:end]
+    if end < 6:
         raise ValueError(f"rib {rib.index} {rib.side}: too few samples to project")
-    superior, _ = project_along_spine_rays(rib.superior[keep], skin, frame)
-    inferior, _ = project_along_spine_rays(rib.inferior[keep], skin, frame)
     fits = []
     for border in (superior, inferior):
         az, height, _radius = _cylindrical(border, frame, rib.side)
@@ -104,12 +115,28 @@ def project_rib(
             _from_cylindrical(azimuth, np.polyval(h, azimuth), np.full(n, 0.05), frame, rib.side),
             skin,
             frame,
+            allow_miss=True,
         )[0]
         for h, _, _ in fits
     ]
     centre_height = 0.5 * (np.polyval(fits[0][0], azimuth) + np.polyval(fits[1][0], azimuth))
     guess = _from_cylindrical(azimuth, centre_height, np.full(n, 0.05), frame, rib.side)
-    centre, faces = project_along_spine_rays(guess, skin, frame)
+    centre, faces = project_along_spine_rays(guess, skin, frame, allow_miss=True)
+    # the fitted curve must not leave the chest wall where the raw borders did not go
+    border_radius = max(
+        _cylindrical(superior, frame, rib.side)[2].max(),
+        _cylindrical(inferior, frame, rib.side)[2].max(),
+    )
+    outside = np.flatnonzero(
+        ~(_cylindrical(centre, frame, rib.side)[2] <= border_radius + 0.01)
+        | ~np.isfinite(curves[0]).all(axis=1)
+        | ~np.isfinite(curves[1]).all(axis=1)
+    )
+    end = int(outside[0]) if len(outside) else n
+    if end < 4:
+        raise ValueError(f"rib {rib.index} {rib.side}: projected course leaves the chest")
+    centre, faces, azimuth = centre[:end], faces[:end], azimuth[:end]
+    curves = [curve[:end] for curve in curves]
     normals = _smooth_normals(skin.face_normals[faces])
     d_sup = _distance_to_polyline(centre, curves[0])
     d_inf = _distance_to_polyline(centre, curves[1])

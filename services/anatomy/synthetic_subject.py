@@ -139,7 +139,14 @@ def realise_subject(model: AnnyBodyModel, spec: SubjectSpec) -> GroundTruthSubje
     variation = RibVariation(
         **{k: tuple(v) if isinstance(v, list) else v for k, v in spec.rib_variation.items()}
     )
-    geometry = build_anatomy_geometry(vertices, model.faces, joints, ids, rib_variation=variation)
+    geometry = build_anatomy_geometry(
+        vertices,
+        model.faces,
+        joints,
+        ids,
+        rib_variation=variation,
+        torso_face_mask=model.torso_face_mask,
+    )
     return GroundTruthSubject(
         spec=spec,
         parameters=params,
