@@ -78,7 +78,6 @@ class Recorder:
         self._declared: list[Any] = []
         self._control: collections.deque[tuple[str, str, bool]] = collections.deque()
         self._to_query: collections.deque[str] = collections.deque()
-        self._queried: set[str] = set()
         self._side: collections.deque[RawSample] = collections.deque()
         self._closing = threading.Event()
         self._writer: threading.Thread | None = None
@@ -168,7 +167,8 @@ class Recorder:
 
     # -- main thread: ask late-joiner queryables -----------------------------------------
     def poll(self) -> None:
-        """Send the `latest` queries for newly seen sites (call from the main thread)."""
+        """Ask each newly seen site for its settings and network rules, and the session for
+        its anatomy model (from the main thread: a Zenoh callback must not query)."""
         while self._to_query:
             alive_key = self._to_query.popleft()
             parts = alive_key.split("/")
@@ -181,10 +181,7 @@ class Recorder:
                 (keys.net_control(site), keys.net_settings(site)),
                 (keys.anatomy_latest, keys.anatomy_model),
             ]
-            for query_key, as_key in asks:
-                if query_key in self._queried:
-                    continue
-                self._queried.add(query_key)
+            for query_key, as_key in asks:  # again at every (re)appearance of a site
                 try:
                     self.session.get(
                         query_key, self._reply_handler(as_key),
