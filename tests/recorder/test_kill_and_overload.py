@@ -108,4 +108,10 @@ def test_a_full_queue_is_counted(tmp_path):
     assert summary["dropped"] > 200  # a 5 ms writer against a 1 ms stream
     assert summary["written"] + summary["dropped"] == 400
     assert summary["queue_max"] == 8
-    assert metadata(path)["pleura.summary"]["dropped"] == str(summary["dropped"])
+    meta = metadata(path)
+    assert meta["pleura.summary"]["dropped"] == str(summary["dropped"])
+    # --keys recorded only the commands, yet the run's metadata was still followed
+    assert f"{SESSION}/leader" in meta["pleura.site_settings"]
+    with open(path, "rb") as stream:
+        topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert topics == {KEYS.leader_cmd}
