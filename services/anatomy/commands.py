@@ -60,6 +60,7 @@ def fit(
     subject_id: str | None = None,
     mode: str = "fast",
     progress: bool = True,
+    iteration_scale: float = 1.0,
 ) -> AnatomyModel:
     """Fit the captures in input_dir (or input_dir/captures) and save the model as .npz."""
     folder = _capture_folder(input_dir)
@@ -67,7 +68,9 @@ def fit(
         tag = folder / "subject.txt"
         subject_id = tag.read_text().strip() if tag.exists() else folder.parent.name
     outcome = fit_anatomy(
-        load_captures(folder), subject_id, config=FitConfig(mode=mode, progress=progress)
+        load_captures(folder),
+        subject_id,
+        config=FitConfig(mode=mode, progress=progress, iteration_scale=iteration_scale),
     )
     save_model(outcome.model, Path(out_path))
     if progress:

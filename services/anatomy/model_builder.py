@@ -30,6 +30,12 @@ def exam_point_gaps(geometry: AnatomyGeometry) -> dict[str, float]:
     return gaps
 
 
+def _tangent(direction: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """`direction` projected on the plane normal to `normal`, unit (the ideal frame's x)."""
+    along = direction - (direction @ normal) * normal
+    return along / np.linalg.norm(along)
+
+
 def build_anatomy_model(
     geometry: AnatomyGeometry,
     subject_id: str,
@@ -62,7 +68,9 @@ def build_anatomy_model(
             intercostal_space=site.intercostal_space,
             position=tuple(float(x) for x in site.position),
             normal=tuple(float(x) for x in site.inward_normal),
-            rib_direction=tuple(float(x) for x in geometry.rib_direction[site.face]),
+            rib_direction=tuple(
+                float(x) for x in _tangent(geometry.rib_direction[site.face], site.inward_normal)
+            ),
         )
         for site in geometry.exam_sites
     ]
