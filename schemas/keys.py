@@ -99,6 +99,10 @@ class SessionKeys:
     def net_settings(self, site: str) -> str:
         return f"{self.prefix}/net/{_site(site)}/settings"
 
+    def net_settings_latest(self, site: str) -> str:
+        """Read-only queryable: the network rules in force at a site."""
+        return f"{self.prefix}/net/{_site(site)}/settings/latest"
+
     def net_control(self, site: str) -> str:
         """Queryable: get or set the injected-network rules of a site at run time."""
         return f"{self.prefix}/net/{_site(site)}/control"

@@ -1,4 +1,4 @@
-"""`pleura follower`: the robot site."""
+"""`pleura follower`: the robot site (simulated iiwa 14); `pleura estop`: stop it at once."""
 
 from __future__ import annotations
 
@@ -25,31 +25,95 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="comma-separated sites the lockstep clock waits for (with --clock lockstep)",
     )
     parser.add_argument("--estop", action="store_true", help="start e-stopped (no motion)")
+    parser.add_argument(
+        "--expected-delay",
+        default=None,
+        metavar="D",
+        help="one-way command delay the link grading expects, e.g. 50ms (default: the "
+        "delay this site injects on leader/cmd)",
+    )
     parser.set_defaults(run=run)
+
+    estop = subparsers.add_parser("estop", help="e-stop the follower of a session (or release)")
+    add_site_arguments(estop, "leader")
+    estop.add_argument("--release", action="store_true", help="release a previous e-stop")
+    estop.add_argument("--reason", default="operator")
+    estop.set_defaults(run=run_estop)
+
+
+def _expected_delay_s(args: argparse.Namespace, injector, session: str) -> tuple[float, float]:
+    from schemas import SessionKeys
+
+    if args.expected_delay is not None:
+        from services.site.network_options import parse_duration_ms
+
+        return parse_duration_ms(args.expected_delay, "--expected-delay") / 1e3, 0.0
+    rule = injector.rule_for(SessionKeys(session).leader_cmd, "in")
+    if rule is None:
+        return 0.0, 0.0
+    return rule.delay_ms / 1e3, rule.jitter_ms / 1e3
 
 
 def run(args: argparse.Namespace) -> int:
-    from services.follower.site import EchoFollowerSite
+    from services.follower.connection_quality import ConnectionQualityConfig
+    from services.follower.follower_core import FollowerCoreConfig
+    from services.follower.safety_gate import SafetyConfig
+    from services.follower.site import FollowerSite, build_simulated_arm
     from services.site.process import on_stop_signal
     from services.site.site import Site
 
     participants = [p for p in args.lockstep_participants.split(",") if p]
     clock = clock_from_args(args, participants)
+    injector = make_injector(args)
+    delay_s, jitter_s = _expected_delay_s(args, injector, args.session)
+    config = FollowerCoreConfig(
+        safety=SafetyConfig(
+            link=ConnectionQualityConfig(configured_delay_s=delay_s, configured_jitter_s=jitter_s)
+        )
+    )
     site = Site(
         "follower",
         args.session,
         transport_from_args(args, "follower"),
         clock=clock,
-        injector=make_injector(args),
+        injector=injector,
         seed=args.seed,
-        parameters={"rate_hz": args.rate, "robot": "echo (no physics)"},
+        parameters={
+            "rate_hz": args.rate,
+            "robot": "simulated KUKA LBR iiwa 14 R820 + probe (MuJoCo)",
+            "impedance": config.impedance.__dict__,
+            "expected_delay_s": delay_s,
+            "command_timeout_s": config.safety.command_timeout_s,
+        },
     )
+    arm = build_simulated_arm()
     with site:
         attach_clock(clock, site)
-        follower = EchoFollowerSite(site, rate_hz=args.rate, rt_priority=args.rt_priority)
-        follower.estopped = bool(args.estop)
+        follower = FollowerSite(
+            site, arm, config, rate_hz=args.rate, rt_priority=args.rt_priority, estopped=args.estop
+        )
         on_stop_signal(follower.stop)
         follower.run(args.duration)
         stats = follower.loop.statistics()
-        print(f"follower: {stats.cycles} cycles, {stats.miss_pct:.3f} % deadline misses")
+        print(
+            f"follower: {stats.cycles} cycles, {stats.miss_pct:.3f} % deadline misses, "
+            f"max |F| {follower.max_force_n:.2f} N, mode {follower.core.gate.mode}"
+        )
+    return 0
+
+
+def run_estop(args: argparse.Namespace) -> int:
+    import time
+
+    from schemas import EStop
+    from services.site.qos import StreamKind
+    from services.site.site import Site
+
+    with Site("estop", args.session, transport_from_args(args, "leader"), stats_period_s=0) as site:
+        publisher = site.publisher(site.keys.estop, EStop, StreamKind.EVENT)
+        time.sleep(0.5)  # let the declaration reach the follower
+        for _ in range(3):  # a few times: an e-stop must not hinge on one sample
+            publisher.publish(engaged=not args.release, source="cli", reason=args.reason)
+            time.sleep(0.05)
+    print("e-stop released" if args.release else "e-stop sent")
     return 0

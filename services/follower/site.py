@@ -1,41 +1,98 @@
-"""The follower site's 1 kHz loop on Zenoh.
+"""The follower site on Zenoh: the simulated iiwa under Cartesian impedance at 1 kHz.
 
-Bring-up stage: the follower echoes the accepted reference as its state, without physics,
-through the same interfaces the simulated robot and the safety layer plug into.
+Per cycle: drain the leader commands that arrived (already through the site's network model
+and the decoder's validation), run `FollowerCore` (safety gate, reference filter slot,
+validation again, approach limiter, impedance law, physics step), publish FollowerState with
+the echo of the last accepted command, and publish every safety transition as an exam event.
+The core owns no clock: the site passes its clock's time (wall or lockstep).
 """
 
 from __future__ import annotations
 
-import time
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
 
 from schemas import EStop, FollowerState, LeaderCommand
+from services.follower.follower_core import FollowerCore, FollowerCoreConfig, identity_filter
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
 from services.site.site import Received, Site
 
-IDENTITY = (1.0, 0.0, 0.0, 0.0)
-ZEROS7 = [0.0] * 7
+log = logging.getLogger("pleura.follower")
 
 
-class EchoFollowerSite:
-    """Publishes FollowerState every cycle with the last accepted command echoed."""
+@dataclass
+class SimulatedArm:
+    """What `build_simulated_arm` puts together: the robot, its model and the skin."""
 
-    def __init__(self, site: Site, rate_hz: float = 1000.0, rt_priority: int | None = None) -> None:
+    robot: Any
+    model: Any
+    scene: Any
+    q0: np.ndarray = field(default_factory=lambda: np.zeros(7))
+
+
+def build_simulated_arm(skin: Any = None) -> SimulatedArm:
+    """MuJoCo iiwa + probe in front of `skin` (a HeightField; default: the analytic chest),
+    started at the home pose 10 cm in front of the chest."""
+    from services.follower.mujoco_scene import build_scene
+    from services.follower.robot_model import RobotModel
+    from services.follower.sim_robot import SimRobot
+    from services.follower.workspace import HOME_JOINT_GUESS, HOME_POSITION, PROBE_FACING_PATIENT
+
+    model = RobotModel()
+    q0 = model.inverse_kinematics(HOME_POSITION, PROBE_FACING_PATIENT, HOME_JOINT_GUESS)
+    scene = build_scene(skin)
+    return SimulatedArm(robot=SimRobot(scene, q0=q0), model=model, scene=scene, q0=q0)
+
+
+class FollowerSite:
+    """Runs `FollowerCore` on the site's clock and speaks Zenoh for it."""
+
+    def __init__(
+        self,
+        site: Site,
+        arm: SimulatedArm,
+        config: FollowerCoreConfig | None = None,
+        reference_filter: Any = identity_filter,
+        rate_hz: float = 1000.0,
+        rt_priority: int | None = None,
+        estopped: bool = False,
+    ) -> None:
         self.site = site
+        self.arm = arm
+        skin = arm.scene.skin
+        self.core = FollowerCore(
+            arm.robot,
+            arm.model,
+            config,
+            reference_filter=reference_filter,
+            skin_distance=skin.distance,
+            skin_normal=skin.normal_below,
+            follower_epoch=site.epoch,
+        )
         self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock, realtime_priority=rt_priority)
-        self._commands = site.subscribe(site.keys.leader_cmd, LeaderCommand, maxlen=64)
-        self._estop = site.subscribe(site.keys.estop, EStop, self._on_estop)
+        self.estopped = estopped
+        self._lockstep = site.clock.name == "lockstep"
+        self._commands = site.subscribe(site.keys.leader_cmd, LeaderCommand, maxlen=256)
+        site.subscribe(site.keys.estop, EStop, self._on_estop)
         self._state = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
-        self.estopped = False
-        self._last: Received[LeaderCommand] | None = None
-        self.position = (0.55, 0.0, 0.45)
-        self.orientation = IDENTITY
+        self.last_result: Any = None
+        self.max_force_n = 0.0
         site.extra_statistics = self._loop_statistics
 
     def _on_estop(self, received: Received[EStop]) -> None:
-        if received.message.engaged and not self.estopped:
-            self.estopped = True
-            self.site.event("safety.estop", detail=received.message.reason)
+        message = received.message
+        if message.engaged != self.estopped:
+            log.warning(
+                "e-stop %s by %s: %s",
+                "engaged" if message.engaged else "released",
+                message.source or "?",
+                message.reason,
+            )
+        self.estopped = bool(message.engaged)
 
     def _loop_statistics(self) -> dict[str, float]:
         stats = self.loop.statistics()
@@ -46,39 +103,23 @@ class EchoFollowerSite:
         }
 
     def cycle(self, k: int, deadline_ns: int) -> None:
-        for received in self._commands.drain():
-            self._last = received
-        last = self._last
-        mode = "idle"
-        echo: dict[str, int] = {}
-        if last is not None:
-            cmd = last.message
-            echo = {
-                "echo_epoch": cmd.epoch,
-                "echo_seq": cmd.seq,
-                "echo_send_time_ns": cmd.send_time_ns,
-                "echo_age_ns": time.monotonic_ns() - last.recv_ns,
-            }
-            if not self.estopped and cmd.engaged:
-                self.position, self.orientation = cmd.position, cmd.orientation
-                mode = "engaged"
-        if self.estopped:
-            mode = "estop"
+        now = self.site.clock.now_ns()
+        if self._lockstep:
+            # Everything drained here arrived during the previous simulated period.
+            commands = [(r.message, now) for r in self._commands.drain()]
+        else:
+            commands = [(r.message, r.recv_ns) for r in self._commands.drain()]
+        result = self.core.cycle(now, commands, estop=self.estopped)
+        self.last_result = result
+        force = float(np.max(np.abs(result.wrench[:3])))
+        if force > self.max_force_n:
+            self.max_force_n = force
+        for transition in result.transitions:
+            self.site.event(transition.event_kind, detail=transition.reason)
         self._state.send(
-            q=ZEROS7,
-            dq=ZEROS7,
-            tau=ZEROS7,
-            tcp_position=self.position,
-            tcp_orientation=self.orientation,
-            wrench=(0.0,) * 6,
-            reference_position=self.position,
-            reference_orientation=self.orientation,
-            constrained_position=self.position,
-            constrained_orientation=self.orientation,
-            mode=mode,
-            link_quality="excellent" if last is not None else "lost",
-            sim_time_ns=deadline_ns if self.site.clock.name == "lockstep" else None,
-            **echo,
+            **self.core.gate.echo(now),
+            **result.follower_state_fields(),
+            sim_time_ns=deadline_ns if self._lockstep else None,
         )
 
     def run(self, duration_s: float | None = None) -> None:

@@ -35,4 +35,9 @@ class LeaderDevice(Protocol):
         """Apply a wrench (force N, torque N·m, base frame) to the operator's hand."""
         ...
 
+    def align(self, position: Vec3, orientation: Quat) -> None:
+        """Index the device on the robot's current TCP pose (first contact, clutch), so
+        that engaging never asks the robot to jump."""
+        ...
+
     def close(self) -> None: ...

@@ -50,9 +50,15 @@ class LeaderSite:
         self._cmd = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
         self._state = site.subscribe(site.keys.follower_state, FollowerState, self._on_state)
         self._latest_state: Received[FollowerState] | None = None
+        self._aligned_to: int | None = None
         site.extra_statistics = self._loop_statistics
 
     def _on_state(self, received: Received[FollowerState]) -> None:
+        if self._aligned_to != received.message.epoch:
+            # First state of this follower process: index the device on its TCP.
+            state = received.message
+            self.device.align(state.tcp_position, state.tcp_orientation)
+            self._aligned_to = state.epoch
         self._latest_state = received
         self.rtt.add(received.message, received.recv_ns, self.site.epoch)
 
@@ -66,18 +72,18 @@ class LeaderSite:
 
     def cycle(self, k: int, deadline_ns: int) -> None:
         t = self.site.clock.now_ns()
-        reading = self.device.read(t)
         echo = self._latest_state
-        fields: dict[str, object] = {}
-        if echo is not None:
-            s = echo.message
-            fields = {
-                "echo_epoch": s.epoch,
-                "echo_seq": s.seq,
-                "echo_send_time_ns": s.send_time_ns,
-                "echo_age_ns": time.monotonic_ns() - echo.recv_ns,
-            }
-            self.device.render(s.wrench, t)
+        if echo is None:
+            return  # nothing to align on yet: command nothing rather than a jump
+        reading = self.device.read(t)
+        s = echo.message
+        fields = {
+            "echo_epoch": s.epoch,
+            "echo_seq": s.seq,
+            "echo_send_time_ns": s.send_time_ns,
+            "echo_age_ns": time.monotonic_ns() - echo.recv_ns,
+        }
+        self.device.render(s.wrench, t)
         self._cmd.send(
             position=reading.position,
             orientation=reading.orientation,

@@ -25,19 +25,44 @@ def _register_record(subparsers: argparse._SubParsersAction) -> None:
         help="record every sample on pleura/** (or --keys) to MCAP",
         description="Record Zenoh samples to MCAP until Ctrl-C/SIGTERM (or --duration).",
     )
-    parser.add_argument("-o", "--output", type=Path, default=None,
-                        help="MCAP file (default pleura_YYYYmmdd-HHMMSS.mcap)")
-    parser.add_argument("--keys", nargs="+", action="extend", default=[], metavar="EXPR",
-                        help="key expressions to record (default pleura/**, or "
-                        "pleura/SESSION/** with --session)")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="stop by itself after S seconds")
-    parser.add_argument("--queue-size", type=int, default=65536,
-                        help="samples held between Zenoh and the writer (full: counted, dropped)")
-    parser.add_argument("--chunk-size", type=int, default=1 << 20, metavar="BYTES",
-                        help="close an MCAP chunk at this size")
-    parser.add_argument("--chunk-interval", type=float, default=1.0, metavar="S",
-                        help="close an MCAP chunk after S seconds: what a SIGKILL can lose")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="MCAP file (default pleura_YYYYmmdd-HHMMSS.mcap)",
+    )
+    parser.add_argument(
+        "--keys",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="EXPR",
+        help="key expressions to record (default pleura/**, or pleura/SESSION/** with --session)",
+    )
+    parser.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="stop by itself after S seconds"
+    )
+    parser.add_argument(
+        "--queue-size",
+        type=int,
+        default=65536,
+        help="samples held between Zenoh and the writer (full: counted, dropped)",
+    )
+    parser.add_argument(
+        "--chunk-size",
+        type=int,
+        default=1 << 20,
+        metavar="BYTES",
+        help="close an MCAP chunk at this size",
+    )
+    parser.add_argument(
+        "--chunk-interval",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="close an MCAP chunk after S seconds: what a SIGKILL can lose",
+    )
     parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     parser.add_argument("--throttle-ms", type=float, default=0.0, help=argparse.SUPPRESS)
     add_site_arguments(parser, "recorder")
@@ -78,8 +103,7 @@ def run_record(args: argparse.Namespace) -> int:
         summary = recorder.stop()
     summary["bytes"] = output.stat().st_size
     if summary.get("dropped"):
-        print(f"pleura record: {summary['dropped']} samples dropped (queue full)",
-              file=sys.stderr)
+        print(f"pleura record: {summary['dropped']} samples dropped (queue full)", file=sys.stderr)
     print(json.dumps(summary), flush=True)
     return 0
 
@@ -94,25 +118,77 @@ def _register_replay(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("file", type=Path, help="MCAP recording")
     parser.add_argument("-r", "--rate", type=float, default=1.0, help="speed factor")
     parser.add_argument("-l", "--loop", action="store_true", help="loop until stopped")
-    parser.add_argument("--loops", type=int, default=None, metavar="N",
-                        help="play N passes (each after the first with new sender epochs)")
-    parser.add_argument("--keys", "--topics", nargs="+", action="extend", default=[],
-                        metavar="EXPR", dest="keys", help="replay only keys matching these")
-    parser.add_argument("--exclude", "--exclude-topics", nargs="+", action="extend", default=[],
-                        metavar="EXPR", dest="exclude", help="skip keys matching these")
-    parser.add_argument("--start", "--start-offset", type=float, default=0.0, metavar="S",
-                        dest="start", help="start S seconds into the recording")
-    parser.add_argument("--duration", "--playback-duration", type=float, default=None,
-                        metavar="S", dest="duration", help="play S seconds of the recording")
-    parser.add_argument("--remap-session", default=None, metavar="NEW",
-                        help="publish pleura/OLD/... keys as pleura/NEW/...")
-    parser.add_argument("--delay", type=float, default=0.0, metavar="S",
-                        help="wait S seconds before the first message")
-    parser.add_argument("--wait-matching", type=float, default=0.0, metavar="S",
-                        help="wait up to S seconds for a subscriber on every key")
-    parser.add_argument("--congestion", choices=["live", "block"], default="live",
-                        help="live: each key's live QoS (control streams drop when congested);"
-                        " block: never drop")
+    parser.add_argument(
+        "--loops",
+        type=int,
+        default=None,
+        metavar="N",
+        help="play N passes (each after the first with new sender epochs)",
+    )
+    parser.add_argument(
+        "--keys",
+        "--topics",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="EXPR",
+        dest="keys",
+        help="replay only keys matching these",
+    )
+    parser.add_argument(
+        "--exclude",
+        "--exclude-topics",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="EXPR",
+        dest="exclude",
+        help="skip keys matching these",
+    )
+    parser.add_argument(
+        "--start",
+        "--start-offset",
+        type=float,
+        default=0.0,
+        metavar="S",
+        dest="start",
+        help="start S seconds into the recording",
+    )
+    parser.add_argument(
+        "--duration",
+        "--playback-duration",
+        type=float,
+        default=None,
+        metavar="S",
+        dest="duration",
+        help="play S seconds of the recording",
+    )
+    parser.add_argument(
+        "--remap-session",
+        default=None,
+        metavar="NEW",
+        help="publish pleura/OLD/... keys as pleura/NEW/...",
+    )
+    parser.add_argument(
+        "--delay",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait S seconds before the first message",
+    )
+    parser.add_argument(
+        "--wait-matching",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every key",
+    )
+    parser.add_argument(
+        "--congestion",
+        choices=["live", "block"],
+        default="live",
+        help="live: each key's live QoS (control streams drop when congested); block: never drop",
+    )
     add_site_arguments(parser, "replay")
     parser.set_defaults(run=run_replay, session=None)
 
@@ -158,13 +234,21 @@ def _register_inspect(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("file", type=Path, help="MCAP recording")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--gaps", type=int, default=3, help="largest gaps shown per channel")
-    parser.add_argument("--width", type=int, default=160,
-                        help="clip metadata values to this width (0: never)")
-    parser.add_argument("--recover", action="store_true",
-                        help="rewrite the readable part of an unfinished recording as an "
-                        "indexed file (see -o)")
-    parser.add_argument("-o", "--output", type=Path, default=None,
-                        help="with --recover: output file (default FILE.recovered.mcap)")
+    parser.add_argument(
+        "--width", type=int, default=160, help="clip metadata values to this width (0: never)"
+    )
+    parser.add_argument(
+        "--recover",
+        action="store_true",
+        help="rewrite the readable part of an unfinished recording as an indexed file (see -o)",
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="with --recover: output file (default FILE.recovered.mcap)",
+    )
     parser.set_defaults(run=run_inspect)
 
 

@@ -57,8 +57,11 @@ class DirectFile:
 
 def compression_type(name: str) -> CompressionType:
     try:
-        return {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE}[name]
+        return {
+            "zstd": CompressionType.ZSTD,
+            "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE,
+        }[name]
     except KeyError:
         raise ValueError(f"compression must be zstd, lz4 or none, not {name!r}") from None
 

@@ -154,8 +154,13 @@ class Recorder:
         recv = time.monotonic_ns()
         if sample.kind == zenoh.SampleKind.PUT:
             self._side.append(
-                RawSample(str(sample.key_expr), str(sample.encoding),
-                          sample.payload.to_bytes(), recv, False)
+                RawSample(
+                    str(sample.key_expr),
+                    str(sample.encoding),
+                    sample.payload.to_bytes(),
+                    recv,
+                    False,
+                )
             )
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
@@ -178,13 +183,14 @@ class Recorder:
             site = parts[3]
             asks = [
                 (keys.settings_latest(site), keys.settings(site)),
-                (keys.net_control(site), keys.net_settings(site)),
+                (keys.net_settings_latest(site), keys.net_settings(site)),
                 (keys.anatomy_latest, keys.anatomy_model),
             ]
             for query_key, as_key in asks:  # again at every (re)appearance of a site
                 try:
                     self.session.get(
-                        query_key, self._reply_handler(as_key),
+                        query_key,
+                        self._reply_handler(as_key),
                         timeout=self.options.query_timeout_s,
                     )
                 except zenoh.ZError as exc:
@@ -195,8 +201,13 @@ class Recorder:
             sample = reply.ok
             if sample is not None:
                 self._side.append(
-                    RawSample(as_key, str(sample.encoding), sample.payload.to_bytes(),
-                              time.monotonic_ns(), False)
+                    RawSample(
+                        as_key,
+                        str(sample.encoding),
+                        sample.payload.to_bytes(),
+                        time.monotonic_ns(),
+                        False,
+                    )
                 )
 
         return on_reply

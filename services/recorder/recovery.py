@@ -153,7 +153,10 @@ def recover(source: Path, output: Path, compression: str = "zstd") -> RecoveryRe
                 channel = channel_ids.get(record.channel_id)
                 if channel is not None:
                     writer.add_message(
-                        channel, record.log_time, record.data, record.publish_time,
+                        channel,
+                        record.log_time,
+                        record.data,
+                        record.publish_time,
                         record.sequence,
                     )
             elif isinstance(record, Metadata):
@@ -161,7 +164,10 @@ def recover(source: Path, output: Path, compression: str = "zstd") -> RecoveryRe
                 metadata += 1
             elif isinstance(record, Attachment):
                 writer.add_attachment(
-                    record.create_time, record.log_time, record.name, record.media_type,
+                    record.create_time,
+                    record.log_time,
+                    record.name,
+                    record.media_type,
                     record.data,
                 )
         writer.add_metadata(

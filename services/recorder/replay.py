@@ -34,7 +34,7 @@ from mcap.reader import make_reader
 
 from schemas import remap_session
 from services.recorder.epoch_rewrite import EpochRewriter
-from services.recorder.key_qos import qos_for_key
+from services.site.qos import qos_for_key
 from services.site.rate_loop import make_thread_realtime
 from services.site.zenoh_config import TransportOptions, open_session
 
@@ -207,7 +207,9 @@ class Replayer:
         out: queue.Queue = queue.Queue(maxsize=self.options.read_ahead)
         primed = threading.Event()
         thread = threading.Thread(
-            target=self._read_ahead, args=(out, channels, primed), name="replay-read-ahead",
+            target=self._read_ahead,
+            args=(out, channels, primed),
+            name="replay-read-ahead",
             daemon=True,
         )
         thread.start()
@@ -351,9 +353,7 @@ class Replayer:
         report: ReplayReport,
     ) -> None:
         preloaded = self._preload(channels)
-        source = self._from_memory(preloaded) if preloaded is not None else self._streamed(
-            channels
-        )
+        source = self._from_memory(preloaded) if preloaded is not None else self._streamed(channels)
         report.preloaded = preloaded is not None
         rate = self.options.rate
         current_pass = -1

@@ -71,7 +71,7 @@ def answer_network_query(site: Site, query: zenoh.Query) -> None:
         log.info("network rules of %s set to %s", site.name, rules)
         site.publish_network_settings()
     query.reply(
-        query.key_expr,
+        site.keys.net_control(site.name),
         encode(site.network_settings()),
         encoding=zenoh.Encoding(encoding_for(NetworkSettings)),
     )

@@ -46,3 +46,29 @@ def publisher_qos(kind: StreamKind) -> dict[str, object]:
         "express": False,
         "reliability": zenoh.Reliability.RELIABLE,
     }
+
+
+_CONTROL = ("leader/cmd", "follower/state", "follower/vf", "clock/")
+_EVENT = ("exam/events", "estop", "settings/")
+_BULK = ("follower/us", "follower/camera/", "anatomy/")
+
+
+def stream_kind(key: str) -> StreamKind:
+    """The StreamKind of a session key (telemetry when unknown): one table for the live
+    sites' publishers and for a replay, which only knows the recorded key."""
+    parts = key.split("/", 2)
+    rest = parts[2] if len(parts) == 3 and parts[0] == "pleura" else key
+    if rest.startswith("net/") and rest.endswith("/settings"):
+        return StreamKind.EVENT
+    for prefixes, kind in (
+        (_CONTROL, StreamKind.CONTROL),
+        (_EVENT, StreamKind.EVENT),
+        (_BULK, StreamKind.BULK),
+    ):
+        if any(rest == p or (p.endswith("/") and rest.startswith(p)) for p in prefixes):
+            return kind
+    return StreamKind.TELEMETRY
+
+
+def qos_for_key(key: str) -> dict[str, object]:
+    return publisher_qos(stream_kind(key))

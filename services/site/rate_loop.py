@@ -53,7 +53,7 @@ def make_thread_realtime(priority: int) -> bool:
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (AttributeError, PermissionError, OSError) as exc:
-        log.warning("real-time scheduling (SCHED_FIFO %d) not available: %s", priority, exc)
+        log.info("real-time scheduling (SCHED_FIFO %d) not available: %s", priority, exc)
         return False
     return True
 
@@ -100,7 +100,7 @@ class FixedRateLoop:
         max_cycles: int | None = None,
         start_ns: int | None = None,
     ) -> LoopStatistics:
-        if self.realtime_priority is not None:
+        if self.realtime_priority:
             self.realtime = make_thread_realtime(self.realtime_priority)
         if self.switch_interval_s is not None:
             # A busy Python thread holds the GIL for up to the switch interval (5 ms by

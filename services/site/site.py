@@ -41,7 +41,7 @@ from schemas.codec import encode_fields
 from services import __version__
 from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
-from services.site.qos import StreamKind, publisher_qos
+from services.site.qos import StreamKind, publisher_qos, stream_kind
 from services.site.sequence_tracker import SequenceTracker, SeqVerdict
 from services.site.zenoh_config import TransportOptions, open_session
 
@@ -288,6 +288,7 @@ class Site:
         self._declared.append(
             self.session.declare_queryable(self.keys.net_control(self.name), self._answer_net)
         )
+        self.declare_latest(self.keys.net_settings_latest(self.name), self.network_settings)
         self.publish_settings()
         if self.stats_period_s > 0:
             self._stats_thread = threading.Thread(
@@ -319,9 +320,9 @@ class Site:
         self.close()
 
     # -- streams ----------------------------------------------------------------------
-    def publisher(
-        self, key: str, cls: type[M], kind: StreamKind = StreamKind.CONTROL
-    ) -> Publisher[M]:
+    def publisher(self, key: str, cls: type[M], kind: StreamKind | None = None) -> Publisher[M]:
+        """A publisher of `cls` on `key`, with the QoS of the key's stream kind by default."""
+        kind = kind or stream_kind(key)
         found = self._publishers.get((key, cls.SCHEMA))
         if found is None:
             found = self._publishers[(key, cls.SCHEMA)] = Publisher(self, key, cls, kind)
@@ -405,7 +406,7 @@ class Site:
     def _answer_settings(self, query: zenoh.Query) -> None:
         if self._settings_message is not None:
             query.reply(
-                query.key_expr,
+                self.keys.settings_latest(self.name),
                 encode(self._settings_message),
                 encoding=zenoh.Encoding(encoding_for(SiteSettings)),
             )

@@ -28,9 +28,10 @@ def add_site_arguments(parser: argparse.ArgumentParser, site: str) -> None:
     group.add_argument(
         "--rt-priority",
         type=int,
-        default=None,
+        default=20,
         metavar="P",
-        help="run the 1 kHz loop under SCHED_FIFO priority P (Linux, root or CAP_SYS_NICE)",
+        help="run the 1 kHz loop under SCHED_FIFO priority P where the system allows it "
+        "(Linux, root or CAP_SYS_NICE; the loop always sleeps between cycles); 0 turns it off",
     )
     group.add_argument(
         "--clock",

@@ -10,12 +10,11 @@ import pytest
 
 from schemas import FollowerState, LeaderCommand, SiteSettings, encode, encoding_for
 from services.recorder.epoch_rewrite import EpochRewriter
-from services.recorder.key_qos import stream_kind
 from services.recorder.mcap_sink import McapSink
 from services.recorder.recovery import ReadState, read_records
 from services.recorder.run_metadata import SITE_SETTINGS, RunMetadata
 from services.recorder.sample_queue import RawSample, SampleQueue
-from services.site.qos import StreamKind
+from services.site.qos import StreamKind, stream_kind
 from services.site.sequence_tracker import SequenceTracker
 
 

@@ -1,4 +1,4 @@
-"""Lockstep over Zenoh: the follower's time drives the leader, reproducibly."""
+"""Lockstep over Zenoh: the follower's simulated time drives the leader, reproducibly."""
 
 from __future__ import annotations
 
@@ -7,32 +7,32 @@ import time
 
 from pleura_testing import wait_for
 
-from services.follower.site import EchoFollowerSite
+from services.follower.site import FollowerSite, build_simulated_arm
 from services.leader.scripted_device import FigureEightDevice
 from services.leader.site import LeaderSite
 from services.site.lockstep import LockstepDriver, LockstepParticipant
 from services.site.site import Site
 
 
-def _run_once(hub, peer, cycles: int) -> tuple[list[tuple[int, int, tuple]], float]:
+def _run_once(hub, peer, cycles: int):
     driver = LockstepDriver(["leader"], period_ns=1_000_000)
     participant = LockstepParticipant()
-    with (
-        Site("follower", "ls", hub, clock=driver, stats_period_s=0) as fs,
-        Site("leader", "ls", peer, clock=participant, stats_period_s=0) as ls,
-    ):
+    arm = build_simulated_arm()
+    with Site("follower", "ls", hub, clock=driver, stats_period_s=0) as fs, Site(
+        "leader", "ls", peer, clock=participant, stats_period_s=0
+    ) as ls:
         driver.attach(fs)
         participant.attach(ls)
         assert wait_for(lambda: len(fs.session.info.peers_zid()) > 0)
-        follower = EchoFollowerSite(fs)
-        leader = LeaderSite(ls, FigureEightDevice())
-        seen: list[tuple[int, int, tuple]] = []
+        follower = FollowerSite(fs, arm)
+        leader = LeaderSite(ls, FigureEightDevice(period_s=0.5, amplitude_m=(0.02, 0.01)))
+        seen: list[tuple[int, int | None, tuple]] = []
 
         def record(k: int, deadline: int) -> None:
+            latest = follower._commands.latest()  # what this cycle is about to drain
             follower.cycle(k, deadline)
-            last = follower._last
-            if last is not None:
-                cmd = last.message
+            if latest is not None:
+                cmd = latest.message
                 seen.append((deadline, cmd.sim_time_ns, cmd.position))
 
         leader_thread = threading.Thread(target=leader.run, args=(cycles * 1e-3,))
@@ -43,14 +43,18 @@ def _run_once(hub, peer, cycles: int) -> tuple[list[tuple[int, int, tuple]], flo
         leader_thread.join(5)
         leader.stop()
         driver.stop()
-    return seen, wall
+        final_q = follower.last_result.q.copy()
+        mode = follower.core.gate.mode
+    return seen, final_q, mode, wall
 
 
 def test_lockstep_is_reproducible_and_each_cycle_sees_the_previous_tick(hub_and_peer) -> None:
     hub, peer = hub_and_peer
-    first, _ = _run_once(hub, peer, 300)
-    second, _ = _run_once(hub, peer, 300)
-    assert len(first) >= 295
-    # The follower at tick k always holds the leader's command of tick k-1: no race.
-    assert all(sim == tick - 1_000_000 for tick, sim, _ in first)
+    first, q1, mode, _ = _run_once(hub, peer, 400)
+    second, q2, _, _ = _run_once(hub, peer, 400)
+    assert len(first) >= 390
+    assert mode == "engaged"  # the simulated arm followed the leader
+    # The follower at tick k holds the leader's command of tick k-1: no race.
+    assert all(sent_at == tick - 1_000_000 for tick, sent_at, _ in first)
     assert first == second
+    assert (q1 == q2).all()  # same seed, same physics, to the last bit
