@@ -14,6 +14,7 @@ so both QPs are active much of the time. Timings are wall-clock per `step()` cal
 from __future__ import annotations
 
 import gc
+import io
 import math
 import time
 from typing import Any
@@ -83,6 +84,27 @@ def _time_steps(vf: VirtualFixtures, traj: list, warmup: int = 200) -> dict[str,
     }
 
 
+def _swap_timing(geom: FixtureGeometry, params: VFParams, traj: list) -> dict[str, float]:
+    """Cost of the swap itself (inside the loop) and of loading a shipped npz (outside)."""
+    buf = io.BytesIO()
+    geom.to_npz(buf)
+    buf.seek(0)
+    t0 = time.perf_counter()
+    other = FixtureGeometry.from_npz(buf)
+    load_s = time.perf_counter() - t0
+    vf = VirtualFixtures(geom, params)
+    p0, q0, _ = traj[0]
+    vf.reset(p0, q0)
+    worst = 0.0
+    for i, (p, q, t) in enumerate(traj[:200]):
+        vf.step(p, q, t)
+        if i % 20 == 10:
+            t0 = time.perf_counter_ns()
+            vf.swap_geometry(other if i % 40 == 10 else geom)
+            worst = max(worst, (time.perf_counter_ns() - t0) / 1000.0)
+    return {"swap_us": worst, "npz_load_s": load_s}
+
+
 def run(
     steps: int = 3000,
     solvers: tuple[str, ...] = tuple(SOLVERS),
@@ -101,6 +123,7 @@ def run(
     for name in solvers:
         per[name] = _time_steps(VirtualFixtures(geom, params, solver=name), traj)
     default = DEFAULT_SOLVER if DEFAULT_SOLVER in per else next(iter(per))
+    swap = _swap_timing(geom, params, traj)
     out: dict[str, Any] = {
         "step_us_p50": per[default]["p50"],
         "step_us_p99": per[default]["p99"],
@@ -111,6 +134,8 @@ def run(
         "quadprog_us_p99": per.get("quadprog", {}).get("p99"),
         "step_us_p99_1m": None,
         "build_s": build_s,
+        "swap_us": swap["swap_us"],
+        "npz_load_s": swap["npz_load_s"],
         "per_solver": per,
         "model": "synthetic chest + 10 rib tubes (anatomy service's default patient replaces it)",
     }

@@ -87,7 +87,6 @@ class FixtureGeometry:
                 skin_normals,
                 rib_direction,
                 k=p.skin_neighbourhood_faces,
-                per_cell=p.skin_candidates_per_cell,
                 cell=p.skin_cell_m,
                 reach=max(p.near_skin_distance_m, 0.06),
             ),

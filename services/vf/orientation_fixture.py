@@ -95,14 +95,18 @@ class OrientationFixture:
                     gain = (ai[0] * vx + ai[1] * vy + ai[2] * vz) / nv if nv > 1e-12 else 0.0
                     rhs[i] = min(rhs[i], 0.5 * umax * max(gain, 0.0))
         am = np.array(a)
-        bm = np.array(rhs)
-        z = self.solver.solve(np.array((ux, uy, uz)) * _MRAD, am, bm * _MRAD, umax * _MRAD)
-        if z is None or not np.isfinite(z).all():
-            self.failed_solves += 1
+        bm = np.array(rhs)  # (the box |u_j| ≤ umax bounds |u| by √3·umax)
+        z = self.solver.solve(np.array((ux * _MRAD, uy * _MRAD, uz * _MRAD)), am, bm * _MRAD,
+                              umax * _MRAD)  # fmt: skip
+        zl = z.tolist() if z is not None else [math.nan] * 3
+        u = (zl[0] / _MRAD, zl[1] / _MRAD, zl[2] / _MRAD)
+        if not math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) <= 2.0 * umax:
+            self.failed_solves += 1  # failed, infeasible or non-finite: hold
             return OrientationStep(r_old, True, (), True)
-        u = z / _MRAD
-        tight = am @ u - bm <= 1e-9
-        r_new = mat_mul(r_old, so3_exp((float(u[0]), float(u[1]), float(u[2]))))
+        tight = [
+            a[i][0] * u[0] + a[i][1] * u[1] + a[i][2] * u[2] - rhs[i] <= 1e-9 for i in range(3)
+        ]
+        r_new = mat_mul(r_old, so3_exp(u))
         hn = cone_values(r_new, rc, self.cos_theta)  # type: ignore[arg-type]
         cones = tuple(i for i in range(3) if tight[i] or hn[i] < 0.0)
         return OrientationStep(r_new, True, cones, False)

@@ -51,12 +51,12 @@ class VFParams:
 
     # --- ideal frame ----------------------------------------------------------------------
     skin_neighbourhood_faces: int = 30
-    skin_candidates_per_cell: int = 120
-    skin_cell_m: float = 0.02
+    skin_cell_m: float = 0.01
+    """Lattice of precomputed skin-neighbourhood means, interpolated per cycle."""
     slerp_step: float = 0.1
     """Slerp filter step per nominal cycle (paper: 0.1), converted to a rate internally."""
-    ideal_frame_refresh_m: float = 0.0002
-    """Recompute the skin-normal mean only after the TCP moved this far (cost, not behaviour)."""
+    ideal_frame_refresh_m: float = 0.0
+    """Reuse the skin query while the TCP moved less than this (0: every cycle)."""
 
     # --- cues -----------------------------------------------------------------------------
     cue_amplitude_n: float = 0.45

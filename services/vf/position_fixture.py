@@ -60,7 +60,8 @@ class PositionStep:
     failed: bool
 
 
-_PREFILTER_ABOVE = 48
+_ONES3 = np.ones(3)
+_PREFILTER_ABOVE = 128
 """Cells with more candidates than this are first cut down by bounding spheres."""
 _EMPTY_A = np.zeros((0, 3))
 _EMPTY_B = np.zeros(0)
@@ -125,7 +126,7 @@ class PositionFixture:
         k = near.shape[0]
         if k == 0:
             return self._far_rows(x)
-        lt = (self._affine.take(near, axis=0).reshape(-1, 4) @ x4).reshape(k, 16).T
+        lt = (self._affine.take(near, axis=0).reshape(-1, 4) @ x4).reshape(k, 16).T.copy()
         h = lt[3]
         tau = lt[4:7]
         face = np.where(np.minimum(np.minimum(lt[0], lt[1]), lt[2]) >= 0.0, h * h - xx, np.inf)
@@ -141,14 +142,14 @@ class PositionFixture:
         d0 = math.sqrt(max(float(d2[i0]) + xx, 0.0))
         if d0 > reach:
             return self._far_rows(x)
-        sd, g = self._signed(x4, d0, int(near[i0]), int(f[i0]), x)
+        sd, g = self._signed((px, py, pz), d0, int(near[i0]), int(f[i0]), x)
         rib0 = int(self._face_rib[near[i0]])
         if sel.shape[0] == 0:
             return ConstraintRows(_EMPTY_A, _EMPTY_B, _EMPTY_I, sd, g, rib0)
         # Condition 2 rows use the convex feature, Conditions 1 and 3 the face (feature 0).
         ridx = np.where(conv, idx, n7).take(sel)
         vec = (self._cp_affine.take(ridx, axis=0).reshape(-1, 4) @ x4).reshape(-1, 3)
-        dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        dist = np.sqrt((vec * vec) @ _ONES3)
         np.maximum(dist, 1e-12, out=dist)
         a = vec / dist[:, None]
         b = self.params.probe_radius_m - dist
@@ -159,12 +160,16 @@ class PositionFixture:
         return ConstraintRows(a, b, rib, sd, g, rib0)
 
     def _signed(
-        self, x4: np.ndarray, d0: float, tri: int, feature: int, x: tuple[float, float, float]
+        self, x4: tuple[float, float, float], d0: float, tri: int, feature: int,
+        x: tuple[float, float, float],
     ) -> tuple[float, tuple[float, float, float]]:
         """Signed distance and outward direction at the nearest feature. Beyond the voxel
         map's resolution the map answers; closer, the feature's pseudonormal does."""
-        vec = self._cp_affine[tri * 7 + feature].reshape(3, 4) @ x4
-        vx, vy, vz = float(vec[0]), float(vec[1]), float(vec[2])
+        m = self._cp_affine[tri * 7 + feature].tolist()
+        px, py, pz = x4[0], x4[1], x4[2]
+        vx = m[0] * px + m[1] * py + m[2] * pz + m[3]
+        vy = m[4] * px + m[5] * py + m[6] * pz + m[7]
+        vz = m[8] * px + m[9] * py + m[10] * pz + m[11]
         if d0 > self._voxel_exact:
             out = self._interior.exit_direction(x[0], x[1], x[2])
             sgn = -1.0 if out is not None else 1.0
@@ -228,15 +233,19 @@ class PositionFixture:
         slack = a @ step - b
         if slack[slack.argmin()] >= -1e-12:  # the wanted step is feasible: no QP
             return self._accept((x[0] + dx, x[1] + dy, x[2] + dz), inside, (), inside, m)
-        bound = max(s, float(b.max()))
-        z = self.solver.solve(step * _MM, a, b * _MM, bound * _MM * (1.0 + 1e-9))
-        if z is None or not np.isfinite(z).all():
+        bound = max(s, float(b[b.argmax()]))
+        bm = b * _MM
+        z = self.solver.solve(step * _MM, a, bm, bound * _MM * (1.0 + 1e-9))
+        if z is None:
             return self._fail(inside, m)
-        z = z / _MM
-        zx, zy, zz = float(z[0]), float(z[1]), float(z[2])
-        if math.sqrt(zx * zx + zy * zy + zz * zz) > self._reach - prm.probe_radius_m:
-            return self._fail(inside, m)  # would step past the look-up sphere: hold
-        act = tuple(sorted(set(ribs[(a @ z - b) <= 1e-9].tolist()) - {0}))
+        zl = z.tolist()
+        zx, zy, zz = zl[0] / _MM, zl[1] / _MM, zl[2] / _MM
+        n = math.sqrt(zx * zx + zy * zy + zz * zz)
+        if not n <= self._reach - prm.probe_radius_m:  # NaN, or past the look-up sphere
+            return self._fail(inside, m)
+        rl = ribs.tolist()
+        act = tuple(sorted({rl[i] for i, v in enumerate((a @ z - bm).tolist()) if v <= 1e-6}
+                           - {0}))  # fmt: skip
         if inside and rows.nearest_rib and rows.nearest_rib not in act:
             act = tuple(sorted((*act, rows.nearest_rib)))
         return self._accept((x[0] + zx, x[1] + zy, x[2] + zz), True, act, inside, m)

@@ -1,8 +1,11 @@
-"""The ~30 skin triangles around the TCP: mean outward normal, mean rib direction, distance.
+"""Skin under the TCP: mean outward normal and mean rib direction of the ~30 skin triangles
+around it, and the distance to the skin, in constant time per cycle.
 
-Built once: a grid of cells (2 cm) near the skin, each listing the K skin faces nearest to
-its centre (K = 4 × 30 by default, enough to contain the 30 nearest to any point of the
-cell). Per cycle one row read, one partial sort of K distances, two sums.
+Built once: on the nodes of a 1 cm lattice near the skin, the means over the k = 30 skin
+faces nearest each node (and the signed distance to the nearest face's plane); per cycle the
+fixture interpolates trilinearly between the 8 nodes around the TCP: a few microseconds of
+plain-float arithmetic instead of a k-nearest search. The 30-face neighbourhood spans
+centimetres, so 1 cm interpolation of it changes it by far less than the Slerp filter does.
 """
 
 from __future__ import annotations
@@ -19,10 +22,8 @@ class SkinNeighbourhood:
     origin: np.ndarray
     cell: float
     shape: tuple[int, int, int]
-    cell_row: np.ndarray  # (n_cells,) int32, -1: farther than `reach` from the skin
-    candidates: np.ndarray  # (n_rows, K) int32 face ids
-    centroids: np.ndarray  # (F,3)
-    normal_rib: np.ndarray  # (F,6): outward unit normal, rib direction
+    node_row: np.ndarray  # (n_nodes,) int32 row of `values`; row 0 (all zero): far node
+    values: np.ndarray  # (1 + n_rows, 8): mean normal, mean rib direction, distance, 1
     k: int
     reach: float
 
@@ -35,59 +36,66 @@ class SkinNeighbourhood:
         rib_direction: np.ndarray,
         *,
         k: int = 30,
-        per_cell: int = 120,
-        cell: float = 0.02,
+        cell: float = 0.01,
         reach: float = 0.06,
     ) -> SkinNeighbourhood:
         v = np.asarray(vertices, np.float64)
         f = np.asarray(faces, np.int64)
+        nrm = np.asarray(normals, np.float64)
+        rib = np.asarray(rib_direction, np.float64)
         cen = v[f].mean(axis=1)
-        per_cell = min(per_cell, len(cen))
-        k = min(k, per_cell)
-        origin = cen.min(axis=0) - reach
-        shape = np.floor((cen.max(axis=0) + reach - origin) / cell).astype(np.int64) + 1
+        k = max(1, min(k, len(cen)))
+        origin = cen.min(axis=0) - reach - cell
+        shape = np.floor((cen.max(axis=0) + reach + cell - origin) / cell).astype(np.int64) + 2
         g = np.stack(np.meshgrid(*[np.arange(s) for s in shape], indexing="ij"), -1)
-        centres = origin + (g.reshape(-1, 3) + 0.5) * cell
+        nodes = origin + g.reshape(-1, 3) * cell
         tree = cKDTree(cen)
-        d0, _ = tree.query(centres, k=1)
-        near = d0 <= reach + cell * math.sqrt(3.0) / 2.0
-        cell_row = np.full(len(centres), -1, np.int32)
-        cell_row[near] = np.arange(int(near.sum()), dtype=np.int32)
-        _, cand = tree.query(centres[near], k=per_cell)
-        cand = np.asarray(cand, np.int32).reshape(-1, per_cell)
-        nr = np.concatenate(
-            [np.asarray(normals, np.float64), np.asarray(rib_direction, np.float64)], axis=1
+        d0, _ = tree.query(nodes, k=1)
+        near = d0 <= reach + cell * math.sqrt(3.0)
+        node_row = np.zeros(len(nodes), np.int32)
+        node_row[near] = np.arange(1, int(near.sum()) + 1, dtype=np.int32)
+        _, idx = tree.query(nodes[near], k=k)
+        idx = np.asarray(idx).reshape(-1, k)
+        i0 = idx[:, 0]
+        dist = np.einsum("ij,ij->i", nodes[near] - cen[i0], nrm[i0])
+        values = np.concatenate(
+            [nrm[idx].mean(axis=1), rib[idx].mean(axis=1), dist[:, None], np.ones((len(i0), 1))],
+            axis=1,
         )
-        return cls(origin, float(cell), tuple(int(s) for s in shape), cell_row, cand, cen, nr, k,
+        values = np.concatenate([np.zeros((1, 8)), values])  # row 0: far node, weight 0
+        return cls(origin, float(cell), tuple(int(s) for s in shape), node_row, values, k,
                    float(reach))  # fmt: skip
 
     def query(
         self, x: tuple[float, float, float]
     ) -> tuple[tuple[float, float, float], tuple[float, float, float], float] | None:
-        """(mean outward normal, mean rib direction, signed distance to the nearest face) of
-        the k faces nearest x; None farther than `reach` from the skin."""
+        """(mean outward normal, mean rib direction, signed distance to the skin) at x,
+        None farther than `reach` from the skin."""
         o = self.origin
         inv = 1.0 / self.cell
-        i = math.floor((x[0] - o[0]) * inv)
-        j = math.floor((x[1] - o[1]) * inv)
-        kk = math.floor((x[2] - o[2]) * inv)
+        fx, fy, fz = (x[0] - o[0]) * inv, (x[1] - o[1]) * inv, (x[2] - o[2]) * inv
+        i, j, kk = math.floor(fx), math.floor(fy), math.floor(fz)
         nx, ny, nz = self.shape
-        if i < 0 or j < 0 or kk < 0 or i >= nx or j >= ny or kk >= nz:
+        if i < 0 or j < 0 or kk < 0 or i >= nx - 1 or j >= ny - 1 or kk >= nz - 1:
             return None
-        row = int(self.cell_row[(i * ny + j) * nz + kk])
-        if row < 0:
+        tx, ty, tz = fx - i, fy - j, fz - kk
+        base = (i * ny + j) * nz + kk
+        rows = self.node_row.take(
+            (base, base + 1, base + nz, base + nz + 1, base + ny * nz, base + ny * nz + 1,
+             base + ny * nz + nz, base + ny * nz + nz + 1)
+        )  # fmt: skip
+        ux, uy, uz = 1.0 - tx, 1.0 - ty, 1.0 - tz
+        w = np.array(
+            (ux * uy * uz, ux * uy * tz, ux * ty * uz, ux * ty * tz,
+             tx * uy * uz, tx * uy * tz, tx * ty * uz, tx * ty * tz)
+        )  # fmt: skip
+        acc = (w @ self.values.take(rows, axis=0)).tolist()
+        wsum = acc[7]
+        if wsum <= 1e-12:
             return None
-        cand = self.candidates[row]
-        d = self.centroids[cand] - np.array(x)
-        d2 = np.einsum("ij,ij->i", d, d)
-        sel = cand[np.argpartition(d2, self.k - 1)[: self.k]] if self.k < len(cand) else cand
-        s = self.normal_rib[sel].sum(axis=0)
-        i0 = int(cand[d2.argmin()])
-        c = self.centroids[i0]
-        n0 = self.normal_rib[i0]
-        dist = (x[0] - c[0]) * n0[0] + (x[1] - c[1]) * n0[1] + (x[2] - c[2]) * n0[2]
+        s = 1.0 / wsum
         return (
-            (float(s[0]), float(s[1]), float(s[2])),
-            (float(s[3]), float(s[4]), float(s[5])),
-            float(dist),
+            (acc[0] * s, acc[1] * s, acc[2] * s),
+            (acc[3] * s, acc[4] * s, acc[5] * s),
+            acc[6] * s,
         )
