@@ -1,0 +1,63 @@
+"""The follower site over real Zenoh: it follows a leader, and its safety rules fire on the
+wire's inputs (a killed leader, the e-stop key), each transition published as an event."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from pleura_testing import wait_for
+
+from schemas import EStop, ExamEvent, FollowerState
+from services.follower.site import FollowerSite, build_simulated_arm
+from services.leader.scripted_device import FigureEightDevice
+from services.leader.site import LeaderSite
+from services.site.site import Site
+
+
+def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    arm = build_simulated_arm()
+    with Site("follower", "fz", hub, stats_period_s=0) as fs:
+        follower = FollowerSite(fs, arm)
+        runner = threading.Thread(target=follower.run, daemon=True)
+        runner.start()
+        try:
+            with Site("observer", "fz", peer, stats_period_s=0) as obs:
+                events = obs.subscribe(obs.keys.exam_events, ExamEvent)
+                states = obs.subscribe(obs.keys.follower_state, FollowerState, maxlen=100_000)
+                with Site("leader", "fz", peer, stats_period_s=0) as ls:
+                    device = FigureEightDevice(period_s=2.0, amplitude_m=(0.03, 0.02))
+                    leader = LeaderSite(ls, device)
+                    lt = threading.Thread(target=leader.run, args=(2.0,), daemon=True)
+                    lt.start()
+                    assert wait_for(lambda: follower.core.gate.mode == "engaged", 10.0)
+                    lt.join(10)
+                # The leader is gone: hold within the 20 ms timeout, then retract.
+                assert wait_for(lambda: follower.core.gate.mode == "retract", 3.0)
+                kinds = [r.message.kind for r in events.drain()]
+                assert kinds.index("safety.engaged") < kinds.index("safety.hold")
+                assert kinds.index("safety.hold") < kinds.index("safety.retract")
+                # The arm tracked the figure-eight while engaged.
+                engaged = [r.message for r in states.drain() if r.message.mode == "engaged"]
+                assert len(engaged) > 500
+                err = [
+                    np.linalg.norm(np.subtract(s.tcp_position, s.constrained_position))
+                    for s in engaged[-200:]
+                ]
+                # Impedance without feed-forward lags by about D·v/K = 2ξ√(Λ/K)·v: about
+                # 10 mm at this figure-eight's 0.1 m/s peak speed, with Λ ≈ 3 kg.
+                assert max(err) < 0.02
+                assert max(abs(f) for s in engaged for f in s.wrench[:3]) < 10.0
+                # The e-stop key stops it at once.
+                estop = obs.publisher(obs.keys.estop, EStop)
+                time.sleep(0.3)
+                estop.publish(engaged=True, source="test", reason="unit test")
+                assert wait_for(lambda: follower.core.gate.mode == "estop", 2.0)
+                assert wait_for(
+                    lambda: any(r.message.kind == "safety.estop" for r in events.drain()), 2.0
+                )
+        finally:
+            follower.stop()
+            runner.join(5)
