@@ -81,7 +81,7 @@ class FollowerSite:
         self._state = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
         self.last_result: Any = None
         self.max_force_n = 0.0
-        site.extra_statistics = self._loop_statistics
+        site.extra_statistics = self.loop.link_statistics_fields
 
     def _on_estop(self, received: Received[EStop]) -> None:
         message = received.message
@@ -93,14 +93,6 @@ class FollowerSite:
                 message.reason,
             )
         self.estopped = bool(message.engaged)
-
-    def _loop_statistics(self) -> dict[str, float]:
-        stats = self.loop.statistics()
-        return {
-            "loop_cycles": stats.cycles,
-            "loop_deadline_misses": stats.misses + stats.skipped,
-            "loop_jitter_us_p99": stats.lateness_us_p99,
-        }
 
     def cycle(self, k: int, deadline_ns: int) -> None:
         now = self.site.clock.now_ns()

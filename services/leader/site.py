@@ -51,7 +51,7 @@ class LeaderSite:
         self._state = site.subscribe(site.keys.follower_state, FollowerState, self._on_state)
         self._latest_state: Received[FollowerState] | None = None
         self._aligned_to: int | None = None
-        site.extra_statistics = self._loop_statistics
+        site.extra_statistics = self.loop.link_statistics_fields
 
     def _on_state(self, received: Received[FollowerState]) -> None:
         if self._aligned_to != received.message.epoch:
@@ -61,14 +61,6 @@ class LeaderSite:
             self._aligned_to = state.epoch
         self._latest_state = received
         self.rtt.add(received.message, received.recv_ns, self.site.epoch)
-
-    def _loop_statistics(self) -> dict[str, float]:
-        stats = self.loop.statistics()
-        return {
-            "loop_cycles": stats.cycles,
-            "loop_deadline_misses": stats.misses + stats.skipped,
-            "loop_jitter_us_p99": stats.lateness_us_p99,
-        }
 
     def cycle(self, k: int, deadline_ns: int) -> None:
         t = self.site.clock.now_ns()

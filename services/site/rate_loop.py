@@ -142,6 +142,24 @@ class FixedRateLoop:
             k += 1
         return self.statistics()
 
+    def link_statistics_fields(self) -> dict[str, float]:
+        """The loop's figures as LinkStatistics fields (a site's `extra_statistics`).
+
+        Jitter over the last 1000 cycles only: numpy holds the GIL for a whole percentile,
+        and one over the full history would stall the loop thread for a millisecond.
+        """
+        n = len(self._lateness)
+        count = min(self.cycles, 1000)
+        end = self.cycles % n
+        idx = np.arange(end - count, end) % n
+        recent = self._lateness[idx]
+        jitter = float(np.percentile(recent, 99)) / 1e3 if count else 0.0
+        return {
+            "loop_cycles": self.cycles,
+            "loop_deadline_misses": self.misses + self.skipped,
+            "loop_jitter_us_p99": jitter,
+        }
+
     def statistics(self) -> LoopStatistics:
         count = min(self.cycles, len(self._lateness))
         if count == 0:
