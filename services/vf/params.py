@@ -40,7 +40,8 @@ class VFParams:
     index_cell_m: float = 0.003
     """Cell of the uniform triangle grid."""
     interior_voxel_m: float = 0.002
-    """Voxel of the deep-inside map (must stay below the look-up radius / sqrt(3) * 2)."""
+    """Voxel of the deep-inside map; its half diagonal (1.7 mm) must stay below the probe
+    radius, so that wherever no triangle is near, the voxel centre is on the same side."""
 
     # --- orientation fixture -------------------------------------------------------------
     cone_half_angles_rad: tuple[float, float, float] = (0.4, 0.4, 0.4)
@@ -62,6 +63,14 @@ class VFParams:
     cue_amplitude_n: float = 0.45
     cue_frequency_hz: float = 80.0
     cue_torque_gain: float = 0.2
+
+    def __post_init__(self) -> None:
+        if self.interior_voxel_m * 3**0.5 / 2 >= self.probe_radius_m:
+            raise ValueError("interior_voxel_m too coarse for the probe radius")
+        if self.recovery_depth_m > self.max_speed_free_mps * self.max_dt_s:
+            raise ValueError("recovery_depth_m must not exceed the largest step")
+        if not 0.0 < self.slerp_step < 1.0:
+            raise ValueError("slerp_step must lie in (0, 1)")
 
     @property
     def lookup_radius_m(self) -> float:

@@ -106,7 +106,7 @@ class PositionFixture:
         radius): Li et al.'s local approximation, offset by the probe radius.
 
         Vectorised over the candidate triangles with a fixed, small number of numpy calls
-        (each costs about a microsecond whatever the size): one matmul evaluates 13 affine
+        (each costs about a microsecond whatever the size): one matmul evaluates 16 affine
         functions per triangle, from which the closest feature of each triangle follows
         (face, edge j, vertex j); a second matmul gives x − CP for the kept rows.
         """
