@@ -254,3 +254,19 @@ def test_topology_of_a_closed_tube(model):
     nearest = cl[np.argmin(((c[:, None] - cl[None]) ** 2).sum(-1), axis=1)]
     side = np.einsum("ij,ij->i", n, c - nearest)
     assert (side > 0).mean() > 0.95  # outward (caps excepted)
+
+
+def test_loss_burst_and_clutch_jump_cannot_tunnel_through_a_rib(geometry, model):
+    """The reference jumps across rib 3 while the clock jumps 50 ms (a loss burst, a clutch
+    re-engage): the honoured step is bounded by max_dt, the probe stays on its side."""
+    vf = VirtualFixtures(geometry, PARAMS)
+    cl = model.tubes[2].centre_line.astype(float)
+    c = cl[60]
+    start = c + np.array([0.0, 0.0125, 0.0])  # intercostal space above rib 3 (y up)
+    vf.reset(tuple(start), _down())
+    t = 0.0
+    for i in range(300):
+        t += 0.05 if i % 10 == 0 else 0.001
+        r = vf.step(tuple(c - np.array([0.0, 0.0125, 0.0])), _down(), t)
+        assert r.position[1] - c[1] > 0.0, "crossed the rib"
+    assert r.position_active and r.active_ribs == (model.tubes[2].rib_id,)
