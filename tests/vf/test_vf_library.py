@@ -270,3 +270,27 @@ def test_loss_burst_and_clutch_jump_cannot_tunnel_through_a_rib(geometry, model)
         r = vf.step(tuple(c - np.array([0.0, 0.0125, 0.0])), _down(), t)
         assert r.position[1] - c[1] > 0.0, "crossed the rib"
     assert r.position_active and r.active_ribs == (model.tubes[2].rib_id,)
+
+
+class _FailingSolver:
+    name = "failing"
+
+    def solve(self, target, a, b, bound):
+        return None
+
+
+def test_failed_solve_holds_the_last_constrained_pose_and_is_counted(geometry, model):
+    vf = VirtualFixtures(geometry, PARAMS, solver=_FailingSolver())
+    c = model.tubes[2].centre_line[60].astype(float)
+    start = c + np.array([0.0, 0.0125, 0.0])
+    vf.reset(tuple(start), _down())
+    prev, fails = start, 0
+    for i in range(400):
+        r = vf.step(tuple(c), _down(), i * 1e-3)  # into the rib
+        if vf._pos.failed_solves > fails:  # this cycle's position QP failed: pose held
+            fails = vf._pos.failed_solves
+            assert r.position == tuple(prev)
+        prev = r.position
+        # a feasible wanted step still moves, so the probe never gets into the rib
+        assert r.position[1] - c[1] > model.tubes[2].minor_axis_m / 2
+    assert fails > 0 and r.failed_solves >= fails
