@@ -56,8 +56,9 @@ class VFParams:
     """Lattice of precomputed skin-neighbourhood means, interpolated per cycle."""
     slerp_step: float = 0.1
     """Slerp filter step per nominal cycle (paper: 0.1), converted to a rate internally."""
-    ideal_frame_refresh_m: float = 0.0
-    """Reuse the skin query while the TCP moved less than this (0: every cycle)."""
+    ideal_frame_refresh_m: float = 0.0005
+    """Reuse the skin query while the TCP moved less than this (0: every cycle); the 30-face
+    means vary over centimetres, and the Slerp filter follows anyway."""
 
     # --- cues -----------------------------------------------------------------------------
     cue_amplitude_n: float = 0.45

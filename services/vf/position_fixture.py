@@ -96,6 +96,7 @@ class PositionFixture:
         self._ar = np.arange(max(index.max_count, 1))
         self._voxel_exact = interior.voxel * math.sqrt(3.0) / 2.0
         """Farther than this from the surface the voxel map's inside flag is exact."""
+        self._clear = max(self._voxel_exact, params.probe_radius_m - params.recovery_depth_m)
         self.x: tuple[float, float, float] | None = None
         self.was_active = False
         self.failed_solves = 0
@@ -142,8 +143,11 @@ class PositionFixture:
         d0 = math.sqrt(max(float(d2[i0]) + xx, 0.0))
         if d0 > reach:
             return self._far_rows(x)
-        sd, g = self._signed((px, py, pz), d0, int(near[i0]), int(f[i0]), x)
-        rib0 = int(self._face_rib[near[i0]])
+        if d0 >= self._clear and self._interior.exit_direction(x[0], x[1], x[2]) is None:
+            sd, g, rib0 = d0, (0.0, 0.0, 1.0), 0  # clearly outside: no inside policy needed
+        else:
+            sd, g = self._signed((px, py, pz), d0, int(near[i0]), int(f[i0]), x)
+            rib0 = int(self._face_rib[near[i0]])
         if sel.shape[0] == 0:
             return ConstraintRows(_EMPTY_A, _EMPTY_B, _EMPTY_I, sd, g, rib0)
         # Condition 2 rows use the convex feature, Conditions 1 and 3 the face (feature 0).
