@@ -13,7 +13,7 @@ def test_plot_of_a_run_across_a_rib(tmp_path):
     m = synthetic_model()
     vf = VirtualFixtures.from_model(m)
     cl = m.tubes[2].centre_line.astype(float)
-    p0, p1 = cl[60] + [0, 0.02, 0.004], cl[60] + [0, -0.02, 0.004]
+    p0, p1 = cl[60] + [0, 0.0125, 0.004], cl[60] + [0, -0.0125, 0.004]  # across rib 3
     q_ref = (0.0, 0.96, 0.28, 0.0)  # probe down, tilted about z: outside the x cone
     vf.reset(tuple(p0), (0.0, 1.0, 0.0, 0.0))
     rows = []
