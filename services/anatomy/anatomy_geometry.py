@@ -37,6 +37,8 @@ class AnatomyGeometry:
     exam_sites: list[ExamSite]
     rib_direction: np.ndarray
     landmark_vertex_ids: dict[str, int]
+    trunk_vertex_mask: np.ndarray
+    """Vertices of the trunk's faces (not the arms)."""
 
 
 def build_anatomy_geometry(
@@ -73,6 +75,8 @@ def build_anatomy_geometry(
         trunk_to_skin = np.flatnonzero(torso_face_mask)
         for site in sites:
             site.face = int(trunk_to_skin[site.face])
+    trunk_vertices = np.zeros(len(skin.vertices), bool)
+    trunk_vertices[trunk.faces.ravel()] = True
     centroids = skin.vertices[skin.faces].mean(axis=1)
     field = rib_direction_field(centroids, skin.face_normals, [projected[k] for k in tubes], frame)
     return AnatomyGeometry(
@@ -84,4 +88,5 @@ def build_anatomy_geometry(
         exam_sites=sites,
         rib_direction=field,
         landmark_vertex_ids=dict(landmark_vertex_ids),
+        trunk_vertex_mask=trunk_vertices,
     )

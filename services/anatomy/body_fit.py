@@ -5,7 +5,8 @@ Two modes share the stages' order:
   (skin vertices' tree rebuilt every `refresh_every` iterations, the scan's built once); only
   skin vertices facing a camera are pulled toward the scan (the back is never seen); a
   Geman–McClure robust penalty; the rigid stages move a precomputed skin instead of re-skinning;
-  the shape stage also frees the translation, because Anny's phenotypes move the chest.
+  the shape stage also frees the translation, because Anny's phenotypes move the chest; a
+  short final stage refines everything together at a small step.
 - `baseline`: the authors' recipe (t 0.1/100 → R 0.03/100 → t+R 0.01/100 → pose 0.02/200 →
   shape 0.2/400 with 0.02‖β−β₀‖²), plain squared Chamfer over all vertices, neighbours by an
   exhaustive all-pairs search each iteration — for the benchmark's side-by-side comparison.
@@ -14,10 +15,12 @@ Each stage reports the symmetric Chamfer distance (mm) before and after it.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse
 import torch
 from scipy.spatial import cKDTree
 from tqdm import tqdm
@@ -45,7 +48,8 @@ FAST_STAGES: tuple[StageSpec, ...] = (
     StageSpec("rotation", ("global_rotation",), 0.02, 30),
     StageSpec("translation+rotation", ("translation", "global_rotation"), 0.004, 30),
     StageSpec("pose", ("pose",), 0.02, 40),
-    StageSpec("shape", ("shape", "translation"), 0.02, 70, 0.02),
+    StageSpec("shape", ("shape", "translation"), 0.02, 60, 0.02),
+    StageSpec("refine", ("pose", "shape", "translation", "global_rotation"), 0.003, 25, 0.02),
 )
 
 BASELINE_STAGES: tuple[StageSpec, ...] = (
@@ -109,11 +113,18 @@ class BodyFitResult:
         ]
 
 
+@functools.lru_cache(maxsize=4)
+def _incidence(faces_bytes: bytes, n_faces: int, n_vertices: int) -> scipy.sparse.csr_matrix:
+    faces = np.frombuffer(faces_bytes, dtype=np.int32).reshape(n_faces, 3)
+    rows = faces.ravel()
+    cols = np.repeat(np.arange(n_faces), 3)
+    return scipy.sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vertices, n_faces))
+
+
 def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    normals = np.zeros_like(vertices)
-    fn = face_normals(vertices, faces)
-    for i in range(3):
-        np.add.at(normals, faces[:, i], fn)
+    faces = np.ascontiguousarray(faces, dtype=np.int32)
+    incidence = _incidence(faces.tobytes(), len(faces), len(vertices))
+    normals = incidence @ face_normals(vertices, faces)
     return normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
 
 
@@ -158,9 +169,9 @@ class _Objective:
         self._model_to_scan: np.ndarray | None = None
 
     def refresh(self, vertices: np.ndarray) -> None:
-        _, self._scan_to_model = cKDTree(vertices).query(self.scan_np, workers=-1)
+        _, self._scan_to_model = cKDTree(vertices).query(self.scan_np)
         visible = np.flatnonzero(facing_cameras(vertices, self.faces, self.cameras))
-        distance, nearest = self.scan_tree.query(vertices[visible], workers=-1)
+        distance, nearest = self.scan_tree.query(vertices[visible])
         near = distance < MODEL_TO_SCAN_CUTOFF_M
         self._model_idx, self._model_to_scan = visible[near], nearest[near]
 
@@ -183,7 +194,7 @@ class _Objective:
         """The reported Chamfer distance (mm): scan points to the skin, plus the skin vertices
         facing a camera that have scan data within the cut-off, back to the scan."""
         visible = facing_cameras(vertices, self.faces, self.cameras)
-        distance, _ = self.scan_tree.query(vertices[visible], workers=-1)
+        distance, _ = self.scan_tree.query(vertices[visible])
         covered = np.flatnonzero(visible)[distance < MODEL_TO_SCAN_CUTOFF_M]
         mask = np.zeros(len(vertices), bool)
         mask[covered] = True

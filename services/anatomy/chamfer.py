@@ -20,7 +20,7 @@ def nearest_kdtree(
     queries: np.ndarray, reference: np.ndarray | cKDTree
 ) -> tuple[np.ndarray, np.ndarray]:
     tree = reference if isinstance(reference, cKDTree) else cKDTree(reference)
-    distance, index = tree.query(queries, k=1, workers=-1)
+    distance, index = tree.query(queries, k=1)
     return distance, index
 
 

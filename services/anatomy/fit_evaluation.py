@@ -1,8 +1,8 @@
 """How far a fitted model is from its ground-truth subject (benchmark and tests only).
 
 - skin error: two-sided distance between the fitted skin and the ground-truth torso surface
-  (torso = between 10 cm below the navel and the jugular notch, within 25 cm of the spine
-  axis, so the arms are left out), mean and 95th percentile;
+  (torso = trunk vertices, not the arms', between 10 cm below the navel and the jugular notch,
+  within 25 cm of the spine axis), mean and 95th percentile;
 - rib error: centre lines of ribs 1–5 on both sides, fitted against ground truth, symmetric
   mean point-to-polyline distance, in the robot base frame (calibration error counts);
 - anthropometric errors: |ND|, |NRBB|, |NLBB| differences.
@@ -33,12 +33,14 @@ def torso_vertex_mask(vertices: np.ndarray, frame: ThoraxFrame, navel: np.ndarra
 def skin_error_mm(truth: AnatomyGeometry, fitted: AnatomyGeometry) -> tuple[float, float]:
     ids = truth.landmark_vertex_ids
     mask = torso_vertex_mask(truth.skin.vertices, truth.frame, truth.skin.vertices[ids["navel"]])
+    mask &= truth.trunk_vertex_mask
     to_fit = fitted.skin.distance(truth.skin.vertices[mask])
     fitted_mask = torso_vertex_mask(
         fitted.skin.vertices,
         fitted.frame,
         fitted.skin.vertices[fitted.landmark_vertex_ids["navel"]],
     )
+    fitted_mask &= fitted.trunk_vertex_mask
     to_truth = truth.skin.distance(fitted.skin.vertices[fitted_mask])
     both = np.concatenate([to_fit, to_truth]) * 1000.0
     return float(both.mean()), float(np.percentile(both, 95))
