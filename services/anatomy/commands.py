@@ -12,11 +12,7 @@ from schemas.anatomy_model import AnatomyModel
 from services.anatomy.anny_body_model import load_anny_body_model
 from services.anatomy.body_fit import FitConfig
 from services.anatomy.capture_io import MANIFEST, load_captures, save_captures
-from services.anatomy.default_patient import (
-    DEFAULT_CAPTURE_SEED,
-    DEFAULT_SEED,
-    DEFAULT_SUBJECT_ID,
-)
+from services.anatomy.default_patient import DEFAULT_SEED, DEFAULT_SUBJECT_ID
 from services.anatomy.fit_pipeline import fit_anatomy
 from services.anatomy.model_io import load_model, save_model
 from services.anatomy.synthetic_subject import sample_subject, write_subject
@@ -36,10 +32,7 @@ def synth(
     model = load_anny_body_model()
     truth = sample_subject(model, subject, seed)
     write_subject(truth, out_dir)
-    capture_seed = (
-        DEFAULT_CAPTURE_SEED if subject == DEFAULT_SUBJECT_ID and seed == DEFAULT_SEED else seed
-    )
-    result = capture_subject(truth.skin_vertices, truth.skin_faces, capture_seed)
+    result = capture_subject(truth.skin_vertices, truth.skin_faces, seed)
     save_captures(out_dir / "captures", result.captures)
     (out_dir / "captures" / "subject.txt").write_text(subject + "\n")
     return out_dir

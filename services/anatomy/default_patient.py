@@ -8,7 +8,7 @@ from services.anatomy.synthetic_subject import GroundTruthSubject, sample_subjec
 
 DEFAULT_SUBJECT_ID = "default"
 DEFAULT_SEED = 7
-DEFAULT_CAPTURE_SEED = 7
+"""Seeds both the subject and its virtual capture (`commands.synth`)."""
 
 
 def default_subject(model: AnnyBodyModel | None = None) -> GroundTruthSubject:
