@@ -37,6 +37,7 @@ from schemas.link_statistics import (
 from schemas.site_settings import SiteSettings
 from schemas.ultrasound_frame import UltrasoundFrame
 from schemas.vf_status import VFStatus
+from schemas.vf_switch import VFSwitch
 
 __all__ = [
     "FIT",
@@ -72,6 +73,7 @@ __all__ = [
     "UnexpectedSchema",
     "UnknownSchema",
     "VFStatus",
+    "VFSwitch",
     "WrongShape",
     "WrongType",
     "decode",

@@ -126,6 +126,7 @@ def examples() -> dict[str, s.Message]:
             software_version="0.1.0",
             parameters={"rate_hz": 1000.0, "device": "figure-eight"},
         ),
+        "pleura.VFSwitch": s.VFSwitch(**HEADER, enabled=False, source="cli"),
         "pleura.EStop": s.EStop(**HEADER, engaged=True, source="cli", reason="test"),
         "pleura.ClockTick": s.ClockTick(**HEADER, sim_time_ns=1_000_000, period_ns=1_000_000),
         "pleura.ClockAck": s.ClockAck(**HEADER, site="leader", sim_time_ns=1_000_000),

@@ -17,6 +17,7 @@ from schemas.link_statistics import LinkStatistics, NetworkSettings
 from schemas.site_settings import SiteSettings
 from schemas.ultrasound_frame import UltrasoundFrame
 from schemas.vf_status import VFStatus
+from schemas.vf_switch import VFSwitch
 
 ROOT = "pleura"
 FIT = f"{ROOT}/anatomy/fit"
@@ -69,6 +70,11 @@ class SessionKeys:
     @property
     def follower_vf(self) -> str:
         return f"{self.prefix}/follower/vf"
+
+    @property
+    def vf_switch(self) -> str:
+        """VF on/off for the session's follower (VFSwitch)."""
+        return f"{self.prefix}/follower/vf_switch"
 
     @property
     def follower_us(self) -> str:
@@ -149,6 +155,7 @@ _SUFFIX_SCHEMAS: list[tuple[str, type[Message]]] = [
     ("leader/cmd", LeaderCommand),
     ("follower/state", FollowerState),
     ("follower/vf", VFStatus),
+    ("follower/vf_switch", VFSwitch),
     ("follower/us", UltrasoundFrame),
     ("anatomy/model", AnatomyModel),
     ("exam/events", ExamEvent),

@@ -12,7 +12,6 @@ connection_quality   excellent/good/fair/poor of the command stream
 reference_validation the checks every reference passes (twice)
 safety_gate          modes idle/engaged/hold/retract/estop/fault
 follower_core        one cycle composed from all of the above
-vf_filter            services.vf's fixtures in the core's reference-filter slot
 
 Submodules are imported explicitly (MuJoCo and Pinocchio load only when needed).
 """

@@ -66,8 +66,11 @@ class ApproachLimiter:
         """One period toward the target; returns the limited (position, orientation)."""
         lim, dt = self.limits, self.period_s
         px, py, pz = self.position.tolist()
-        dx, dy, dz = (float(target_position[0]) - px, float(target_position[1]) - py,
-                      float(target_position[2]) - pz)
+        dx, dy, dz = (
+            float(target_position[0]) - px,
+            float(target_position[1]) - py,
+            float(target_position[2]) - pz,
+        )
         approach_step = self.approach_speed(skin_distance) * dt
         if skin_normal is None:
             max_norm = approach_step

@@ -1,7 +1,7 @@
 """One follower control cycle, composed from the pure pieces; the Zenoh site calls this.
 
-    commands ─► SafetyGate ─► reference filter (VF slot) ─► ReferenceValidator (again)
-             ─► ApproachLimiter ─► CartesianImpedanceController ─► RobotInterface
+    commands ─► SafetyGate ─► ApproachLimiter ─► reference filter (VF slot)
+             ─► ReferenceValidator (again) ─► CartesianImpedanceController ─► RobotInterface
                                    MomentumObserver (wrench when the arm has no F/T sensor)
 
 No clock and no I/O: `cycle(now_ns, commands, estop)` takes the follower's monotonic time
@@ -36,7 +36,7 @@ class ReferenceFilter(Protocol):
     """The virtual-fixture slot: safe reference in, constrained reference out.
 
     `now_ns` is the cycle's time (the filter owns no clock); `dynamics` the arm's state.
-    See `vf_filter.VirtualFixtureFilter` for the adapter of services.vf."""
+    `fixture_slot.FixtureSlot` is the one that holds services.vf's fixtures."""
 
     def __call__(
         self,
@@ -95,7 +95,7 @@ class CycleResult:
             "wrench": tuple(self.wrench.tolist()),
             "reference_position": self.reference_position,
             "reference_orientation": self.reference_orientation,
-            "constrained_position": tuple(self.constrained_position.tolist()),
+            "constrained_position": tuple(float(v) for v in self.constrained_position),
             "constrained_orientation": self.constrained_orientation,
             "mode": self.mode,
             "link_quality": self.link_quality,
@@ -128,9 +128,7 @@ class FollowerCore:
         self.reference_filter = reference_filter
         self.skin_distance = skin_distance
         self.skin_normal = skin_normal
-        self.controller = CartesianImpedanceController.for_model(
-            self.model, self.config.impedance
-        )
+        self.controller = CartesianImpedanceController.for_model(self.model, self.config.impedance)
         self.observer = MomentumObserver(
             self.model.n_joints, self.config.observer_gain, robot.control_period_s
         )
@@ -166,8 +164,16 @@ class FollowerCore:
             reset_filter = getattr(self.reference_filter, "reset", None)
             if reset_filter is not None:  # e.g. the fixtures' own constrained pose
                 reset_filter(np.array(gate.position), gate.orientation)
+        # The approach limiter acts on the fixtures' input, not their output: what the
+        # fixtures return reaches the controller unchanged (but validated), so no rate
+        # limiter can cut a corner of the path they found around a rib.
+        distance = 0.0 if self.skin_distance is None else self.skin_distance(dynamics.tcp_position)
+        normal = None if self.skin_normal is None else self.skin_normal(dynamics.tcp_position)
+        limited_p, limited_q = self.limiter.step(
+            np.array(gate.position), gate.orientation, distance, normal
+        )
         filtered_p, filtered_q = self.reference_filter(
-            np.array(gate.position), gate.orientation, dynamics, now_ns
+            np.asarray(limited_p, dtype=float), limited_q, dynamics, now_ns
         )
         check = self.validator(filtered_p, filtered_q)
         self._rejections_in_a_row = 0 if check.ok else self._rejections_in_a_row + 1
@@ -175,13 +181,7 @@ class FollowerCore:
             reason = f"controller_input_{check.reason}"
             transitions = [*transitions, self.gate.fault(now_ns, reason)]
             self._rejections_in_a_row = 0
-        distance = 0.0 if self.skin_distance is None else self.skin_distance(
-            dynamics.tcp_position
-        )
-        normal = None if self.skin_normal is None else self.skin_normal(dynamics.tcp_position)
-        position, orientation = self.limiter.step(
-            check.position, check.orientation, distance, normal
-        )
+        position, orientation = check.position, check.orientation
         control = self.controller.compute(dynamics, position, quat_to_matrix(orientation))
         self.observer.update(dynamics, control.torque)
         estimated = self.observer.tcp_wrench(dynamics)

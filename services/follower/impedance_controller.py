@@ -112,9 +112,7 @@ class CartesianImpedanceController:
         self.tau_limit = p.torque_limit_scale * np.asarray(tau_limit, float)
         self.nullspace_target = np.asarray(nullspace_target, float).copy()
         self._neg_tau_limit = -self.tau_limit
-        self._two_xi_sqrt_stiffness_col = (2.0 * p.damping_ratio * np.sqrt(self.stiffness))[
-            :, None
-        ]
+        self._two_xi_sqrt_stiffness_col = (2.0 * p.damping_ratio * np.sqrt(self.stiffness))[:, None]
         self._kn = p.nullspace_stiffness
         self._dn = p.nullspace_damping
         self._kn_target = self._kn * self.nullspace_target

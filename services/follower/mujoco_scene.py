@@ -162,12 +162,16 @@ def _configure_robot(spec: mujoco.MjSpec, options: SceneOptions) -> None:
     tool.add_site(name="flange_ft", pos=[0, 0, 0], size=[0.01, 0, 0])
     spec.body(TCP_FRAME).add_site(name="tcp", pos=[0, 0, 0], size=[0.004, 0, 0])
     spec.add_sensor(
-        name="flange_force", type=mujoco.mjtSensor.mjSENS_FORCE,
-        objtype=mujoco.mjtObj.mjOBJ_SITE, objname="flange_ft",
+        name="flange_force",
+        type=mujoco.mjtSensor.mjSENS_FORCE,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="flange_ft",
     )
     spec.add_sensor(
-        name="flange_torque", type=mujoco.mjtSensor.mjSENS_TORQUE,
-        objtype=mujoco.mjtObj.mjOBJ_SITE, objname="flange_ft",
+        name="flange_torque",
+        type=mujoco.mjtSensor.mjSENS_TORQUE,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="flange_ft",
     )
 
 
@@ -175,12 +179,21 @@ def _add_environment(spec: mujoco.MjSpec, options: SceneOptions) -> None:
     world = spec.worldbody
     h = options.pedestal_height
     world.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -h],
-        contype=WORLD_GROUP, conaffinity=ROBOT_GROUP, rgba=[0.8, 0.8, 0.8, 1],
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[3, 3, 0.1],
+        pos=[0, 0, -h],
+        contype=WORLD_GROUP,
+        conaffinity=ROBOT_GROUP,
+        rgba=[0.8, 0.8, 0.8, 1],
     )
     world.add_geom(
-        name="pedestal", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.2, 0.2, h / 2 - 0.001],
-        pos=[0, 0, -h / 2 - 0.001], contype=WORLD_GROUP, conaffinity=ROBOT_GROUP,
+        name="pedestal",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.2, 0.2, h / 2 - 0.001],
+        pos=[0, 0, -h / 2 - 0.001],
+        contype=WORLD_GROUP,
+        conaffinity=ROBOT_GROUP,
         rgba=[0.3, 0.3, 0.35, 1],
     )
     world.add_light(name="key", pos=[0.5, -1.0, 2.0], dir=[0.0, 0.4, -1.0])
@@ -192,8 +205,11 @@ def _add_skin(spec: mujoco.MjSpec, skin: HeightField, tissue: TissueParameters) 
     span = max(high - low, 1e-6)
     rx, ry = skin.half_extent
     spec.add_hfield(
-        name="skin", size=[rx, ry, span, skin.base_thickness],
-        nrow=skin.nrow, ncol=skin.ncol, userdata=((heights - low) / span).ravel().tolist(),
+        name="skin",
+        size=[rx, ry, span, skin.base_thickness],
+        nrow=skin.nrow,
+        ncol=skin.ncol,
+        userdata=((heights - low) / span).ravel().tolist(),
     )
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(skin.rotation).ravel())
@@ -201,16 +217,28 @@ def _add_skin(spec: mujoco.MjSpec, skin: HeightField, tissue: TissueParameters) 
         name="skin", pos=skin.center.tolist(), quat=quat.tolist(), gravcomp=1.0
     )
     body.add_joint(
-        name="tissue", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
-        stiffness=[tissue.stiffness, 0.0, 0.0], damping=[tissue.damping, 0.0, 0.0], springref=0.0,
-        limited=True, range=[-tissue.travel, 0.01],
+        name="tissue",
+        type=mujoco.mjtJoint.mjJNT_SLIDE,
+        axis=[0, 0, 1],
+        stiffness=[tissue.stiffness, 0.0, 0.0],
+        damping=[tissue.damping, 0.0, 0.0],
+        springref=0.0,
+        limited=True,
+        range=[-tissue.travel, 0.01],
     )
     body.add_geom(
-        name="skin", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="skin", pos=[0, 0, low],
-        contype=WORLD_GROUP, conaffinity=ROBOT_GROUP, priority=1,
+        name="skin",
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname="skin",
+        pos=[0, 0, low],
+        contype=WORLD_GROUP,
+        conaffinity=ROBOT_GROUP,
+        priority=1,
         friction=[tissue.friction, 0.005, 0.0001],
-        solref=list(tissue.contact_solref), solimp=list(tissue.contact_solimp),
-        rgba=[0.93, 0.76, 0.65, 1], mass=0.0,
+        solref=list(tissue.contact_solref),
+        solimp=list(tissue.contact_solimp),
+        rgba=[0.93, 0.76, 0.65, 1],
+        mass=0.0,
     )
     body.mass = tissue.mass
     body.inertia = [1e-3, 1e-3, 1e-3]
@@ -224,15 +252,36 @@ def _add_patient_visual(spec: mujoco.MjSpec, skin: HeightField) -> None:
     visual = {"contype": 0, "conaffinity": 0, "group": 1, "rgba": [0.93, 0.76, 0.65, 0.5]}
     world = spec.worldbody
     cap = mujoco.mjtGeom.mjGEOM_CAPSULE
-    world.add_geom(name="torso", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-                   size=[0.09, 0.16, 0.3], pos=[c[0] + 0.02, c[1], c[2] - 0.05], **visual)
-    world.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0],
-                   pos=[c[0], c[1], c[2] + 0.45], **visual)
-    world.add_geom(name="arms", type=cap, size=[0.045, 0.75, 0],
-                   pos=[c[0], c[1], c[2] + 0.22], euler=[90, 0, 0], **visual)
+    world.add_geom(
+        name="torso",
+        type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+        size=[0.09, 0.16, 0.3],
+        pos=[c[0] + 0.02, c[1], c[2] - 0.05],
+        **visual,
+    )
+    world.add_geom(
+        name="head",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[0.1, 0, 0],
+        pos=[c[0], c[1], c[2] + 0.45],
+        **visual,
+    )
+    world.add_geom(
+        name="arms",
+        type=cap,
+        size=[0.045, 0.75, 0],
+        pos=[c[0], c[1], c[2] + 0.22],
+        euler=[90, 0, 0],
+        **visual,
+    )
     for side in (-1, 1):
-        world.add_geom(name=f"leg_{side}", type=cap, size=[0.07, 0.4, 0],
-                       pos=[c[0], c[1] + side * 0.1, c[2] - 0.8], **visual)
+        world.add_geom(
+            name=f"leg_{side}",
+            type=cap,
+            size=[0.07, 0.4, 0],
+            pos=[c[0], c[1] + side * 0.1, c[2] - 0.8],
+            **visual,
+        )
 
 
 def _index(model: mujoco.MjModel, skin: HeightField, options: SceneOptions) -> MujocoScene:

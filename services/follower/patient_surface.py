@@ -17,9 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FACING_ROBOT_ROTATION = np.array(
-    [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
-)
+FACING_ROBOT_ROTATION = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 """Patch axes (columns, in the base frame) for a patient standing at +x facing the robot:
 x = −y_base (patient's left to right as the robot sees it), y = +z_base (up), z = −x_base."""
 
@@ -108,11 +106,13 @@ class HeightField:
         gy = ((1 - tx) * (h10 - h00) + tx * (h11 - h01)) * sy
         k = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._r
-        return np.array([
-            (-gx * r00 - gy * r01 + r02) * k,
-            (-gx * r10 - gy * r11 + r12) * k,
-            (-gx * r20 - gy * r21 + r22) * k,
-        ])
+        return np.array(
+            [
+                (-gx * r00 - gy * r01 + r02) * k,
+                (-gx * r10 - gy * r11 + r12) * k,
+                (-gx * r20 - gy * r21 + r22) * k,
+            ]
+        )
 
     def _local(self, point: np.ndarray) -> tuple[float, float, float]:
         """Patch coordinates of a base-frame point, in floats."""
@@ -242,9 +242,12 @@ def _rasterise_max(
     i0 = np.clip(np.ceil(rows.min(axis=1)), 0, nrow - 1).astype(int)
     i1 = np.clip(np.floor(rows.max(axis=1)), 0, nrow - 1).astype(int)
     inside = (
-        (cols.max(axis=1) >= 0) & (cols.min(axis=1) <= ncol - 1)
-        & (rows.max(axis=1) >= 0) & (rows.min(axis=1) <= nrow - 1)
-        & (j1 >= j0) & (i1 >= i0)
+        (cols.max(axis=1) >= 0)
+        & (cols.min(axis=1) <= ncol - 1)
+        & (rows.max(axis=1) >= 0)
+        & (rows.min(axis=1) <= nrow - 1)
+        & (j1 >= j0)
+        & (i1 >= i0)
     )
     for f in np.flatnonzero(inside):
         (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = tri[f]

@@ -61,16 +61,23 @@ def validate_reference(
 ) -> ReferenceCheck:
     """Validate one reference pose (base frame, quaternion w, x, y, z) against the last
     safe one. Pure: no state, no clock. Plain float arithmetic (runs 2–3× per cycle)."""
-    prev_p = (float(previous_position[0]), float(previous_position[1]),
-              float(previous_position[2]))
-    prev_q = (float(previous_orientation[0]), float(previous_orientation[1]),
-              float(previous_orientation[2]), float(previous_orientation[3]))
+    prev_p = (float(previous_position[0]), float(previous_position[1]), float(previous_position[2]))
+    prev_q = (
+        float(previous_orientation[0]),
+        float(previous_orientation[1]),
+        float(previous_orientation[2]),
+        float(previous_orientation[3]),
+    )
     try:
         if len(position) != 3 or len(orientation) != 4:
             return ReferenceCheck(False, prev_p, prev_q, "malformed")
         px, py, pz = float(position[0]), float(position[1]), float(position[2])
-        qw, qx, qy, qz = (float(orientation[0]), float(orientation[1]),
-                          float(orientation[2]), float(orientation[3]))
+        qw, qx, qy, qz = (
+            float(orientation[0]),
+            float(orientation[1]),
+            float(orientation[2]),
+            float(orientation[3]),
+        )
     except (TypeError, ValueError):
         return ReferenceCheck(False, prev_p, prev_q, "malformed")
     # a NaN or inf anywhere makes the sum non-finite

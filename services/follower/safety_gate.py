@@ -137,24 +137,31 @@ class SafetyGate:
             return self._drop("repeated" if seq == self._last_seq else "out_of_order")
         self._last_seq = seq
         check = validate_reference(
-            command.position, command.orientation, self.position, self.orientation,
-            self.config.reference, step_limit=False,
+            command.position,
+            command.orientation,
+            self.position,
+            self.orientation,
+            self.config.reference,
+            step_limit=False,
         )
         if not check.ok:
             return self._drop(check.reason or "invalid")
         self.clamped += check.clamped
         self._latest = _Accepted(
-            check.position, check.orientation, bool(command.engaged), receive_ns,
-            epoch, seq, int(command.send_time_ns),
+            check.position,
+            check.orientation,
+            bool(command.engaged),
+            receive_ns,
+            epoch,
+            seq,
+            int(command.send_time_ns),
         )
         echo_send = int(getattr(command, "echo_send_time_ns", 0))
         if self.follower_epoch is not None and getattr(command, "echo_epoch", None) != (
             self.follower_epoch
         ):
             echo_send = 0
-        self.monitor.on_command(
-            receive_ns, seq, echo_send, int(getattr(command, "echo_age_ns", 0))
-        )
+        self.monitor.on_command(receive_ns, seq, echo_send, int(getattr(command, "echo_age_ns", 0)))
         return None
 
     def _drop(self, reason: str) -> str:
@@ -192,9 +199,7 @@ class SafetyGate:
         elif self.mode != "fault":
             self._advance(now_ns, quality, go)
         dropped, self._dropped = self._dropped, []
-        return GateOutput(
-            self.mode, self.position, self.orientation, quality, transitions, dropped
-        )
+        return GateOutput(self.mode, self.position, self.orientation, quality, transitions, dropped)
 
     def _advance(self, now_ns: int, quality: LinkQuality, go: Any) -> None:
         latest = self._latest

@@ -16,9 +16,7 @@ class SimRobot:
     contact force of the skin on the probe, the skin indentation and the TCP pose.
     """
 
-    def __init__(
-        self, scene: MujocoScene | None = None, q0: np.ndarray | None = None
-    ) -> None:
+    def __init__(self, scene: MujocoScene | None = None, q0: np.ndarray | None = None) -> None:
         self.scene = scene or build_scene()
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from schemas import EStop, FollowerState, LeaderCommand
+from schemas import EStop, FollowerState, LeaderCommand, VFStatus, VFSwitch
 from services.follower.follower_core import FollowerCore, FollowerCoreConfig, identity_filter
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
@@ -56,7 +56,7 @@ class FollowerSite:
         site: Site,
         arm: SimulatedArm,
         config: FollowerCoreConfig | None = None,
-        reference_filter: Any = identity_filter,
+        fixtures: Any = None,
         rate_hz: float = 1000.0,
         rt_priority: int | None = None,
         estopped: bool = False,
@@ -64,11 +64,13 @@ class FollowerSite:
         self.site = site
         self.arm = arm
         skin = arm.scene.skin
+        self.fixtures = fixtures
+        """A FixtureSlot (the virtual fixtures), or None: the reference passes through."""
         self.core = FollowerCore(
             arm.robot,
             arm.model,
             config,
-            reference_filter=reference_filter,
+            reference_filter=fixtures if fixtures is not None else identity_filter,
             skin_distance=skin.distance,
             skin_normal=skin.normal_below,
             follower_epoch=site.epoch,
@@ -79,7 +81,14 @@ class FollowerSite:
         self._commands = site.subscribe(site.keys.leader_cmd, LeaderCommand, maxlen=256)
         site.subscribe(site.keys.estop, EStop, self._on_estop)
         self._state = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
+        self._vf = site.publisher(site.keys.follower_vf, VFStatus, StreamKind.CONTROL)
+        if fixtures is not None:
+            site.subscribe(site.keys.vf_switch, VFSwitch, self._on_vf_switch)
+            # Raw bytes: the worker process decodes and validates the model, not this one.
+            site.session.declare_subscriber(site.keys.anatomy_model, self._on_model_sample)
+            fixtures.start_worker()
         self.last_result: Any = None
+        self.failures = 0
         self.max_force_n = 0.0
         site.extra_statistics = self.loop.link_statistics_fields
 
@@ -94,6 +103,26 @@ class FollowerSite:
             )
         self.estopped = bool(message.engaged)
 
+    def _on_vf_switch(self, received: Received[VFSwitch]) -> None:
+        enabled = bool(received.message.enabled)
+        if enabled != self.fixtures.enabled:
+            self.fixtures.enabled = enabled
+            self.site.event("vf.on" if enabled else "vf.off", detail=received.message.source)
+
+    def _on_model_sample(self, sample: Any) -> None:
+        if self.fixtures.load_payload(sample.payload.to_bytes()) is not None:
+            log.info("new anatomy model: building its fixtures")
+
+    def fetch_model(self, timeout_s: float = 3.0) -> bool:
+        """Late joiner: ask the anatomy site for the session's current model."""
+        if self.fixtures is None:
+            return False
+        for reply in self.site.session.get(self.site.keys.anatomy_latest, timeout=timeout_s):
+            if reply.ok is not None:
+                self.fixtures.load_payload(reply.ok.payload.to_bytes())
+                return True
+        return False
+
     def cycle(self, k: int, deadline_ns: int) -> None:
         now = self.site.clock.now_ns()
         if self._lockstep:
@@ -101,8 +130,19 @@ class FollowerSite:
             commands = [(r.message, now) for r in self._commands.drain()]
         else:
             commands = [(r.message, r.recv_ns) for r in self._commands.drain()]
-        result = self.core.cycle(now, commands, estop=self.estopped)
+        try:
+            result = self.core.cycle(now, commands, estop=self.estopped)
+        except Exception:
+            # A bug in the cycle must not end the loop; stop motion and say so.
+            self._fail("control cycle", estop=True)
+            return
         self.last_result = result
+        try:
+            self._publish(result, now, deadline_ns)
+        except Exception:
+            self._fail("publishing", estop=False)
+
+    def _publish(self, result: Any, now: int, deadline_ns: int) -> None:
         force = float(np.max(np.abs(result.wrench[:3])))
         if force > self.max_force_n:
             self.max_force_n = force
@@ -113,6 +153,23 @@ class FollowerSite:
             **result.follower_state_fields(),
             sim_time_ns=deadline_ns if self._lockstep else None,
         )
+        fixtures = self.fixtures
+        if fixtures is not None and fixtures.last is not None:
+            self._vf.send(**fixtures.last.status_fields())
+        else:
+            self._vf.send(enabled=bool(fixtures is not None and fixtures.enabled))
+
+    def _fail(self, what: str, estop: bool) -> None:
+        self.failures += 1
+        if self.failures <= 3 or self.failures % 1000 == 0:
+            log.exception("follower %s failed (#%d)%s", what, self.failures,
+                          "; e-stopped" if estop else "")  # fmt: skip
+        if estop and not self.estopped:
+            self.estopped = True
+            try:
+                self.site.event("safety.fault", detail=f"{what} raised")
+            except Exception:
+                log.exception("could not publish the fault event")
 
     def run(self, duration_s: float | None = None) -> None:
         cycles = None if duration_s is None else int(duration_s * 1e9 / self.loop.period_ns)
@@ -121,3 +178,5 @@ class FollowerSite:
     def stop(self) -> None:
         self.loop.stop()
         self.site.clock.stop()
+        if self.fixtures is not None:
+            self.fixtures.close()

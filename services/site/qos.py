@@ -49,7 +49,7 @@ def publisher_qos(kind: StreamKind) -> dict[str, object]:
 
 
 _CONTROL = ("leader/cmd", "follower/state", "follower/vf", "clock/")
-_EVENT = ("exam/events", "estop", "settings/")
+_EVENT = ("exam/events", "estop", "settings/", "follower/vf_switch")
 _BULK = ("follower/us", "follower/camera/", "anatomy/")
 
 

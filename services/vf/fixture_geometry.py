@@ -104,6 +104,47 @@ class FixtureGeometry:
                 out[f"{name}.{f.name}"] = np.asarray(getattr(part, f.name))
         np.savez(path, **out)
 
+    def to_directory(self, directory: str | Path) -> None:
+        """One .npy per array, so a receiver can memory-map instead of copying (below)."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        for name, array in self._arrays().items():
+            np.save(directory / f"{name}.npy", array, allow_pickle=False)
+
+    @classmethod
+    def from_directory(cls, directory: str | Path, mmap: bool = True) -> FixtureGeometry:
+        """Load what `to_directory` wrote. With `mmap` the arrays are mapped, not read: a
+        100 MB geometry loads in milliseconds and pages in as the fixtures touch it, which is
+        what lets a 1 kHz loop's process take a new model without a stall."""
+        directory = Path(directory)
+        mode = "r" if mmap else None
+        return cls._from_arrays(
+            lambda key: np.load(directory / f"{key}.npy", mmap_mode=mode, allow_pickle=False)
+        )
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        out: dict[str, Any] = {"model_id": np.array(self.model_id),
+                               "lookup_radius_m": np.array(self.lookup_radius_m)}  # fmt: skip
+        for name in _PARTS:
+            part = getattr(self, name)
+            for f in dataclasses.fields(part):
+                out[f"{name}.{f.name}"] = np.asarray(getattr(part, f.name))
+        return out
+
+    @classmethod
+    def _from_arrays(cls, get: Any) -> FixtureGeometry:
+        parts = {}
+        for name, kind in _PARTS.items():
+            kw = {}
+            for f in dataclasses.fields(kind):
+                kw[f.name] = _restore(get(f"{name}.{f.name}"), str(f.type))
+            parts[name] = kind(**kw)
+        return cls(
+            **parts,
+            model_id=str(get("model_id")),
+            lookup_radius_m=float(get("lookup_radius_m")),
+        )
+
     @classmethod
     def from_npz(cls, path: str | Path | io.BytesIO) -> FixtureGeometry:
         with np.load(path) as z:

@@ -56,20 +56,21 @@ class VFResult:
     model_id: str
 
     def status_fields(self) -> dict[str, object]:
-        """Keyword arguments for schemas.VFStatus (add epoch, seq, send_time_ns)."""
+        """Keyword arguments for schemas.VFStatus (add epoch, seq, send_time_ns), as plain
+        Python values (numpy scalars are not part of the wire contract)."""
         return {
-            "enabled": self.enabled,
-            "position_active": self.position_active,
-            "orientation_active": self.orientation_active,
-            "active_ribs": list(self.active_ribs),
-            "active_cones": list(self.active_cones),
-            "constraint_rows": self.constraint_rows,
-            "orientation_error": self.orientation_error,
-            "position_error": self.position_error,
-            "inside_tube": self.inside_tube,
+            "enabled": bool(self.enabled),
+            "position_active": bool(self.position_active),
+            "orientation_active": bool(self.orientation_active),
+            "active_ribs": [int(r) for r in self.active_ribs],
+            "active_cones": [int(c) for c in self.active_cones],
+            "constraint_rows": int(self.constraint_rows),
+            "orientation_error": tuple(float(v) for v in self.orientation_error),
+            "position_error": tuple(float(v) for v in self.position_error),
+            "inside_tube": bool(self.inside_tube),
             "solver": self.solver,
-            "solve_us": self.solve_us,
-            "failed_solves": self.failed_solves,
+            "solve_us": float(self.solve_us),
+            "failed_solves": int(self.failed_solves),
             "model_id": self.model_id,
         }
 

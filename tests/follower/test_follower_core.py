@@ -140,35 +140,39 @@ def test_quaternion_helpers_round_trip_and_step():
     assert quat_angle(stepped, b) == pytest.approx(0.9)
 
 
-def test_virtual_fixture_adapter_passes_time_and_keeps_the_result(scene, model, q_touch):
+def test_fixture_slot_passes_time_and_its_output_reaches_the_controller(scene, model, q_touch):
     from types import SimpleNamespace
 
-    from services.follower.vf_filter import VirtualFixtureFilter
+    from services.follower.fixture_slot import FixtureSlot
 
-    class HalfwayFixtures:
+    class PullBack:
         """Stands in for services.vf.VirtualFixtures: pulls the reference 3 mm back."""
 
         def __init__(self):
-            self.times, self.resets = [], 0
+            self.times, self.inputs, self.resets, self.enabled = [], [], 0, True
 
         def step(self, ref_position, ref_orientation, t):
             self.times.append(t)
+            self.inputs.append(ref_position)
             position = (ref_position[0] - 0.003, ref_position[1], ref_position[2])
             return SimpleNamespace(position=position, orientation=ref_orientation)
 
         def reset(self, position, orientation):
             self.resets += 1
 
-    fixtures = HalfwayFixtures()
-    vf = VirtualFixtureFilter(fixtures)
+    fixtures = PullBack()
+    slot = FixtureSlot()
+    slot.fixtures = fixtures
     sim = SimRobot(scene, q0=q_touch)
-    core = FollowerCore(sim, model, reference_filter=vf, skin_distance=SKIN.distance)
+    core = FollowerCore(sim, model, reference_filter=slot, skin_distance=SKIN.distance)
     leader = ScriptedLeader()
     now = 10 * MS
     for _ in range(30):
         result = core.cycle(now, [(leader.command(now, skin_point(), QUAT), now)])
         now += MS
     assert fixtures.times[-1] == pytest.approx((now - MS) * 1e-9)
-    assert vf.last.position[0] == pytest.approx(result.reference_position[0] - 0.003)
-    vf.reset(result.tcp_position, result.tcp_orientation)
-    assert fixtures.resets == 1 and vf.last is None
+    assert slot.last.position[0] == pytest.approx(fixtures.inputs[-1][0] - 0.003)
+    # The fixtures' output is what the controller tracks: nothing after them moves it.
+    assert tuple(result.constrained_position) == pytest.approx(slot.last.position)
+    slot.reset(result.tcp_position, result.tcp_orientation)
+    assert fixtures.resets == 1

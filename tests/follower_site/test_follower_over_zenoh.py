@@ -36,7 +36,13 @@ def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
                     lt.join(10)
                 # The leader is gone: hold within the 20 ms timeout, then retract.
                 assert wait_for(lambda: follower.core.gate.mode == "retract", 3.0)
-                kinds = [r.message.kind for r in events.drain()]
+                kinds: list[str] = []
+
+                def seen(kind: str) -> bool:
+                    kinds.extend(r.message.kind for r in events.drain())
+                    return kind in kinds
+
+                assert wait_for(lambda: seen("safety.retract"), 2.0)
                 assert kinds.index("safety.engaged") < kinds.index("safety.hold")
                 assert kinds.index("safety.hold") < kinds.index("safety.retract")
                 # The arm tracked the figure-eight while engaged.

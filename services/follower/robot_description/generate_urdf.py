@@ -27,8 +27,14 @@ TORQUE_LIMITS_NM = (320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0)
 LINK_MASSES_KG = (7.050, 5.290, 5.689, 3.461, 4.123, 1.564, 2.458, 0.265)
 LINK_RADII_M = (0.11, 0.09, 0.085, 0.075, 0.07, 0.065, 0.06, 0.05)
 LINK_COM_OFFSETS_XY_M = (
-    (-0.01, 0.0), (0.0, -0.02), (0.0, 0.02), (0.0, 0.02), (0.0, 0.02), (0.0, 0.015),
-    (0.0, 0.0), (0.0, 0.0),
+    (-0.01, 0.0),
+    (0.0, -0.02),
+    (0.0, 0.02),
+    (0.0, 0.02),
+    (0.0, 0.02),
+    (0.0, 0.015),
+    (0.0, 0.0),
+    (0.0, 0.0),
 )
 """Off-axis centres of mass (the real links carry motors and housings to one side)."""
 
@@ -143,15 +149,16 @@ def build_urdf() -> str:
         if i < 7:
             parts.append(_joint_xml(i))
     parts.append(_fixed_joint("flange_joint", "link_7", "flange", FLANGE_OFFSET_M))
-    parts.append(
-        _link("flange", Inertial(1e-6, (0.0, 0.0, 0.0), 1e-9, 1e-9, 1e-9))
-    )
+    parts.append(_link("flange", Inertial(1e-6, (0.0, 0.0, 0.0), 1e-9, 1e-9, 1e-9)))
     parts.append(_fixed_joint("adapter_joint", "flange", "probe_adapter", 0.0))
-    adapter = _cylinder(ADAPTER_MASS_KG, ADAPTER_RADIUS_M, ADAPTER_LENGTH_M,
-                        0.5 * ADAPTER_LENGTH_M)
-    parts.append(_link("probe_adapter", adapter,
-                       _capsule_collision(ADAPTER_RADIUS_M, ADAPTER_LENGTH_M,
-                                          0.5 * ADAPTER_LENGTH_M)))
+    adapter = _cylinder(ADAPTER_MASS_KG, ADAPTER_RADIUS_M, ADAPTER_LENGTH_M, 0.5 * ADAPTER_LENGTH_M)
+    parts.append(
+        _link(
+            "probe_adapter",
+            adapter,
+            _capsule_collision(ADAPTER_RADIUS_M, ADAPTER_LENGTH_M, 0.5 * ADAPTER_LENGTH_M),
+        )
+    )
     parts.append(_fixed_joint("probe_joint", "probe_adapter", "probe", ADAPTER_LENGTH_M))
     sx, sy = PROBE_SIZE_XY_M
     body_length = PROBE_LENGTH_M - FACE_THICKNESS_M
@@ -162,7 +169,7 @@ def build_urdf() -> str:
         f'      <origin xyz="0 0 {0.5 * body_length:.9g}" rpy="0 0 0"/>\n'
         f'      <geometry><box size="{sx:.9g} {sy:.9g} {body_length:.9g}"/></geometry>\n'
         "    </collision>\n"
-        "    <collision name=\"transducer_face\">\n"
+        '    <collision name="transducer_face">\n'
         f'      <origin xyz="0 0 {PROBE_LENGTH_M - face_radius:.9g}" '
         f'rpy="0 {math.pi / 2:.9g} 0"/>\n'
         f'      <geometry><cylinder radius="{face_radius:.9g}" '

@@ -1,0 +1,165 @@
+"""The virtual fixtures in the follower's reference-filter slot, with glitch-free reloads.
+
+A new AnatomyModel's fixture geometry (topology, triangle index, interior map: seconds of
+numpy work) is built in a worker *process*, so the 1 kHz loop's interpreter never runs it; the
+loop only loads the shipped arrays and swaps them in between two cycles. Until a model
+arrives, and while the fixtures are switched off (the paper's baseline), the slot passes the
+reference through.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import multiprocessing as mp
+import os
+import shutil
+import tempfile
+import threading
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from schemas import AnatomyModel, encode
+from services.vf import FixtureGeometry, VFParams, VFResult, VirtualFixtures
+
+log = logging.getLogger("pleura.follower.vf")
+
+
+def _background_priority() -> None:
+    """The worker yields the CPU to the 1 kHz loop whenever both want it."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        os.nice(19)
+
+
+def build_geometry_files(model_payload: bytes, params: VFParams, directory: str) -> str:
+    """Worker-process side: decode the model, build its fixture geometry, write it as one
+    .npy per array (the loop's process memory-maps them: nothing large crosses a pipe)."""
+    from schemas import decode
+
+    model = decode(model_payload, AnatomyModel)
+    geometry = FixtureGeometry.build(model, params)  # type: ignore[arg-type]
+    geometry.to_directory(directory)
+    return directory
+
+
+def _noop() -> None:
+    return None
+
+
+def _scratch_root() -> str | None:
+    shm = "/dev/shm"
+    return shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
+
+
+class FixtureSlot:
+    """Reference filter: fixtures when a model is loaded and VF is on, else pass-through."""
+
+    def __init__(
+        self, params: VFParams | None = None, solver: str = "daqp", enabled: bool = True
+    ) -> None:
+        self.params = params or VFParams()
+        self.solver = solver
+        self.enabled = enabled
+        self.fixtures: VirtualFixtures | None = None
+        self.last: VFResult | None = None
+        self.model_id = ""
+        self.swaps = 0
+        self.build_s: float | None = None
+        self._pending: FixtureGeometry | None = None
+        self._lock = threading.Lock()
+        self._executor: ProcessPoolExecutor | None = None
+        self._directories: list[str] = []
+        self._last_digest = ""
+        self.rejected_models = 0
+
+    # -- model loading (any thread) ------------------------------------------------------
+    def start_worker(self) -> Future:
+        """Spawn the worker process now (before the loop runs): spawning and its imports
+        are not for the loop's time."""
+        if self._executor is None:
+            self._executor = ProcessPoolExecutor(
+                1, mp_context=mp.get_context("spawn"), initializer=_background_priority
+            )
+        return self._executor.submit(_noop)
+
+    def load_model(self, model: AnatomyModel) -> Future:
+        """Build `model`'s geometry in the worker process; it is swapped in when ready."""
+        return self.load_payload(encode(model))
+
+    def load_payload(self, payload: bytes) -> Future | None:
+        """The same from an encoded AnatomyModel as it came off the wire: decoding and
+        validating megabytes of mesh happen in the worker too. None: already loaded."""
+        digest = hashlib.blake2b(payload, digest_size=16).hexdigest()  # releases the GIL
+        if digest == self._last_digest:
+            return None
+        self._last_digest = digest
+        self.start_worker()
+        assert self._executor is not None
+        started = time.monotonic()
+        directory = tempfile.mkdtemp(prefix=f"pleura-vf-{digest[:12]}-", dir=_scratch_root())
+        self._directories.append(directory)
+        future = self._executor.submit(build_geometry_files, payload, self.params, directory)
+
+        def done(f: Future) -> None:
+            try:
+                geometry = FixtureGeometry.from_directory(f.result(), mmap=True)
+            except Exception as exc:  # a bad model must not take the follower down
+                self.rejected_models += 1
+                log.error("anatomy model refused, fixtures unchanged: %s", exc)
+                return
+            self.build_s = time.monotonic() - started
+            with self._lock:
+                self._pending = geometry
+            log.info("fixtures of model %s ready in %.1f s", geometry.model_id, self.build_s)
+
+        future.add_done_callback(done)
+        return future
+
+    def load_geometry(self, geometry: FixtureGeometry) -> None:
+        with self._lock:
+            self._pending = geometry
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+        for directory in self._directories:  # the mappings stay valid after the unlink
+            shutil.rmtree(directory, ignore_errors=True)
+        self._directories.clear()
+
+    # -- the 1 kHz side ----------------------------------------------------------------------
+    def _swap_in(self, position: tuple[float, float, float], orientation: Any) -> None:
+        with self._lock:
+            geometry, self._pending = self._pending, None
+        if geometry is None:
+            return
+        if self.fixtures is None:
+            self.fixtures = VirtualFixtures(geometry, self.params, solver=self.solver)
+            self.fixtures.reset(position, tuple(orientation))
+        else:
+            self.fixtures.swap_geometry(geometry)
+        self.model_id = geometry.model_id
+        self.swaps += 1
+
+    def reset(self, position: np.ndarray, orientation: Any) -> None:
+        if self.fixtures is not None:
+            self.fixtures.reset(tuple(float(v) for v in position), tuple(orientation))
+
+    def __call__(
+        self, position: np.ndarray, orientation: Any, dynamics: Any, now_ns: int
+    ) -> tuple[np.ndarray, Any]:
+        p = (float(position[0]), float(position[1]), float(position[2]))
+        if self._pending is not None:
+            self._swap_in(p, orientation)
+        fixtures = self.fixtures
+        if fixtures is None:
+            self.last = None
+            return position, orientation
+        fixtures.enabled = self.enabled
+        result = fixtures.step(p, tuple(orientation), now_ns * 1e-9)
+        self.last = result
+        return np.asarray(result.position, dtype=float), tuple(result.orientation)

@@ -1,0 +1,141 @@
+"""The virtual fixtures in the live follower: a model loads without a glitch, a probe pushed
+onto a rib is held off it, and VF off is the paper's pass-through baseline."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from pleura_testing import wait_for
+
+from schemas import AnatomyModel, ExamEvent, FollowerState, VFStatus, VFSwitch, encode
+from services.follower.fixture_slot import FixtureSlot
+from services.follower.site import FollowerSite, build_simulated_arm
+from services.leader.device import DeviceReading
+from services.leader.site import LeaderSite
+from services.site.site import Site
+from services.vf.synthetic_anatomy import synthetic_model
+
+# The synthetic chest (x lateral, y to the head, z out of the body) stood up in front of the
+# robot: out of the body = −x of the base, head = +z, the patient's left (+x) = −y.
+R = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+T = np.array([1.20, 0.0, 0.40])
+
+
+def standing_model() -> AnatomyModel:
+    m = synthetic_model(model_id="standing-synthetic")
+    fields = dict(m.__dict__)
+
+    def move(p: np.ndarray) -> np.ndarray:
+        return (p.astype(np.float64) @ R.T + T).astype(np.float32)
+
+    fields["skin_vertices"] = move(m.skin_vertices)
+    fields["skin_face_normals"] = (m.skin_face_normals @ R.T).astype(np.float32)
+    fields["rib_direction"] = (m.rib_direction @ R.T).astype(np.float32)
+    fields["tubes"] = [
+        t.model_copy(update={"vertices": move(t.vertices), "centre_line": move(t.centre_line)})
+        for t in m.tubes
+    ]
+    return AnatomyModel(**fields)
+
+
+class PushOntoRib:
+    """From the aligned pose: over the left 3rd rib in 2 s, then 4 cm into the chest."""
+
+    name = "push"
+
+    def __init__(self, target: np.ndarray) -> None:
+        self.target = target
+        self.start: np.ndarray | None = None
+        self.orientation = (1.0, 0.0, 0.0, 0.0)
+        self.t0: int | None = None
+
+    def align(self, position, orientation) -> None:
+        self.start, self.orientation = np.asarray(position, float), tuple(orientation)
+
+    def read(self, t_ns: int) -> DeviceReading:
+        self.t0 = self.t0 or t_ns
+        t = (t_ns - self.t0) * 1e-9
+        assert self.start is not None
+        above = self.target - np.array([0.08, 0.0, 0.0])
+        if t < 2.0:
+            p = self.start + min(t / 2.0, 1.0) * (above - self.start)
+        else:
+            p = above + min((t - 2.0) / 2.0, 1.0) * np.array([0.12, 0.0, 0.0])
+        return DeviceReading(tuple(p.tolist()), self.orientation, engaged=True)
+
+    def render(self, wrench, t_ns: int) -> None:
+        return None
+
+    def close(self) -> None:
+        return None
+
+
+def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    model = standing_model()
+    rib = next(t for t in model.tubes if t.side == "left" and t.rib == 3)
+    centre = rib.centre_line[len(rib.centre_line) // 3].astype(float)
+    payload = encode(model)  # as it comes off the wire
+    arm = build_simulated_arm()
+    slot = FixtureSlot()
+    with Site("follower", "vfz", hub, stats_period_s=0) as fs:
+        follower = FollowerSite(fs, arm, fixtures=slot, rt_priority=20)
+        runner = threading.Thread(target=follower.run, daemon=True)
+        runner.start()
+        try:
+            assert wait_for(lambda: follower.loop.cycles > 500, 10.0)  # past start-up
+
+            def missed() -> int:
+                return follower.loop.misses + follower.loop.skipped
+
+            # Baseline: misses in as long a window without a model build (shared machine).
+            before = missed()
+            time.sleep(3.0)
+            baseline = missed() - before
+            before = missed()
+            started = time.monotonic()
+            slot.load_payload(payload).result(timeout=120)
+            assert wait_for(lambda: slot.fixtures is not None, 10.0)
+            time.sleep(max(0.0, 3.0 - (time.monotonic() - started)))
+            during = missed() - before
+            # Built in another process, memory-mapped, swapped between two cycles: the
+            # swap window misses about as many cycles as a quiet one. (Building it in a
+            # thread of this process misses about 2000; a few cycles of slack absorb the
+            # shared machine's noise.)
+            assert during <= baseline + 5, (during, baseline)
+            with Site("leader", "vfz", peer, stats_period_s=0) as ls:
+                vf = ls.subscribe(ls.keys.follower_vf, VFStatus, maxlen=100_000)
+                fstate = ls.subscribe(ls.keys.follower_state, FollowerState, maxlen=100_000)
+                events = ls.subscribe(ls.keys.exam_events, ExamEvent)
+                leader = LeaderSite(ls, PushOntoRib(centre))
+                lt = threading.Thread(target=leader.run, args=(6.0,), daemon=True)
+                lt.start()
+                time.sleep(5.0)
+                states = [r.message for r in vf.drain()]
+                assert any(s.position_active and rib.rib_id in s.active_ribs for s in states)
+                result = follower.last_result
+                assert result.reference_position[0] > centre[0] + 0.01  # pushed past the rib
+                # The constrained probe (2 mm sphere) never entered a tube: it stays farther
+                # from every centre line than the tube's semi-minor axis (its thinnest
+                # half-width) plus the radius, less the tessellation's chord error.
+                path = np.array([r.message.constrained_position for r in fstate.drain()])
+                assert len(path) > 1000
+                for tube in model.tubes:
+                    line = tube.centre_line.astype(float)
+                    gaps = np.linalg.norm(path[:, None, :] - line[None, :, :], axis=2).min(axis=1)
+                    assert gaps.min() > tube.minor_axis_m / 2 + 0.002 - 0.0005, tube.rib_id
+                switch = ls.publisher(ls.keys.vf_switch, VFSwitch)
+                switch.publish(enabled=False, source="test")
+                assert wait_for(lambda: not slot.enabled, 2.0)
+                time.sleep(0.3)
+                off = follower.last_result
+                assert np.allclose(off.constrained_position, off.reference_position, atol=1e-6)
+                assert wait_for(
+                    lambda: any(r.message.kind == "vf.off" for r in events.drain()), 2.0
+                )
+                lt.join(10)
+        finally:
+            follower.stop()
+            runner.join(5)
