@@ -104,7 +104,7 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
             # swap window misses about as many cycles as a quiet one. (Building it in a
             # thread of this process misses about 2000; a few cycles of slack absorb the
             # shared machine's noise.)
-            assert during <= baseline + 5, (during, baseline)
+            assert during <= baseline + 5
             with Site("leader", "vfz", peer, stats_period_s=0) as ls:
                 vf = ls.subscribe(ls.keys.follower_vf, VFStatus, maxlen=100_000)
                 fstate = ls.subscribe(ls.keys.follower_state, FollowerState, maxlen=100_000)
@@ -130,8 +130,11 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
                 switch.publish(enabled=False, source="test")
                 assert wait_for(lambda: not slot.enabled, 2.0)
                 time.sleep(0.3)
-                off = follower.last_result
-                assert np.allclose(off.constrained_position, off.reference_position, atol=1e-6)
+                # Off: the fixtures pass their input (the rate-limited reference) through.
+                off = slot.last
+                assert off is not None and not off.enabled
+                assert np.allclose(off.position_error, 0.0, atol=1e-9)
+                assert np.allclose(follower.last_result.constrained_position, off.position)
                 assert wait_for(
                     lambda: any(r.message.kind == "vf.off" for r in events.drain()), 2.0
                 )
