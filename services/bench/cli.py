@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import inspect
+import json
 
 BENCHES = {
     "wire": "services.bench.wire",
@@ -14,6 +15,21 @@ BENCHES = {
     "vf": "services.bench.vf",
     "fit": "services.bench.fit",
 }
+
+
+SUMMARY_FIELDS = {
+    "vf": [
+        "step_us_p50",
+        "step_us_p99",
+        "triangles",
+        "solver",
+        "osqp_us_p99",
+        "daqp_us_p99",
+        "quadprog_us_p99",
+        "step_us_p99_1m",
+    ],
+}
+"""Benchmarks whose `run` returns the figures without printing the JSON line."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,5 +50,12 @@ def run(args: argparse.Namespace) -> int:
             if name in params:
                 kwargs[name] = args.seconds
                 break
-    module.run(**kwargs)
+    result = module.run(**kwargs)
+    fields = SUMMARY_FIELDS.get(args.name)
+    if fields is not None and isinstance(result, dict):
+        # Benchmarks that only return their figures: print them, JSON last.
+        for key, value in result.items():
+            if key not in fields and not isinstance(value, (dict, list)):
+                print(f"  {key}: {value}")
+        print(json.dumps({key: result.get(key) for key in fields}, default=float))
     return 0

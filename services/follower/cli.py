@@ -26,6 +26,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--estop", action="store_true", help="start e-stopped (no motion)")
     parser.add_argument(
+        "--vf",
+        choices=["on", "off"],
+        default="on",
+        help="virtual fixtures at start (switch at run time with `pleura vf on|off`); they "
+        "act once an AnatomyModel is published on the session",
+    )
+    parser.add_argument(
+        "--vf-solver", choices=["daqp", "quadprog", "osqp"], default="daqp", help="QP solver"
+    )
+    parser.add_argument(
         "--expected-delay",
         default=None,
         metavar="D",
@@ -33,6 +43,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "delay this site injects on leader/cmd)",
     )
     parser.set_defaults(run=run)
+
+    vf = subparsers.add_parser("vf", help="switch the follower's virtual fixtures on or off")
+    add_site_arguments(vf, "leader")
+    vf.add_argument("state", choices=["on", "off"])
+    vf.set_defaults(run=run_vf)
 
     estop = subparsers.add_parser("estop", help="e-stop the follower of a session (or release)")
     add_site_arguments(estop, "leader")
@@ -55,7 +70,10 @@ def _expected_delay_s(args: argparse.Namespace, injector, session: str) -> tuple
 
 
 def run(args: argparse.Namespace) -> int:
+    import threading
+
     from services.follower.connection_quality import ConnectionQualityConfig
+    from services.follower.fixture_slot import FixtureSlot
     from services.follower.follower_core import FollowerCoreConfig
     from services.follower.safety_gate import SafetyConfig
     from services.follower.site import FollowerSite, build_simulated_arm
@@ -84,14 +102,25 @@ def run(args: argparse.Namespace) -> int:
             "impedance": config.impedance.__dict__,
             "expected_delay_s": delay_s,
             "command_timeout_s": config.safety.command_timeout_s,
+            "vf": args.vf,
+            "vf_solver": args.vf_solver,
         },
     )
     arm = build_simulated_arm()
     with site:
         attach_clock(clock, site)
+        fixtures = FixtureSlot(solver=args.vf_solver, enabled=args.vf == "on")
         follower = FollowerSite(
-            site, arm, config, rate_hz=args.rate, rt_priority=args.rt_priority, estopped=args.estop
+            site,
+            arm,
+            config,
+            fixtures=fixtures,
+            rate_hz=args.rate,
+            rt_priority=args.rt_priority,
+            estopped=args.estop,
         )
+        # A model already published on the session (late joiner): ask for it meanwhile.
+        threading.Thread(target=follower.fetch_model, name="fetch-model", daemon=True).start()
         on_stop_signal(follower.stop)
         follower.run(args.duration)
         stats = follower.loop.statistics()
@@ -99,6 +128,23 @@ def run(args: argparse.Namespace) -> int:
             f"follower: {stats.cycles} cycles, {stats.miss_pct:.3f} % deadline misses, "
             f"max |F| {follower.max_force_n:.2f} N, mode {follower.core.gate.mode}"
         )
+    return 0
+
+
+def run_vf(args: argparse.Namespace) -> int:
+    import time
+
+    from schemas import VFSwitch
+    from services.site.site import Site
+
+    with Site(
+        "vf-switch", args.session, transport_from_args(args, "leader"), stats_period_s=0
+    ) as site:
+        publisher = site.publisher(site.keys.vf_switch, VFSwitch)
+        time.sleep(0.5)  # let the declaration reach the follower
+        publisher.publish(enabled=args.state == "on", source="cli")
+        time.sleep(0.2)
+    print(f"virtual fixtures {args.state}")
     return 0
 
 

@@ -16,6 +16,43 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _register_record(subparsers)
     _register_replay(subparsers)
     _register_inspect(subparsers)
+    _register_plot(subparsers)
+
+
+# -- plot ---------------------------------------------------------------------------------
+def _register_plot(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("plot", help="figures from a recording")
+    kinds = parser.add_subparsers(dest="plot_kind", metavar="KIND")
+    kinds.required = True
+    fixtures = kinds.add_parser(
+        "fixtures", help="reference vs constrained position and orientation over time"
+    )
+    fixtures.add_argument("file", type=Path, help="MCAP recording")
+    fixtures.add_argument(
+        "-o", "--output", type=Path, default=None, help="PNG (default FILE.fixtures.png)"
+    )
+    fixtures.add_argument("--session", default=None, help="only this session's keys")
+    fixtures.set_defaults(run=_run_plot_fixtures)
+
+
+def _run_plot_fixtures(args: argparse.Namespace) -> int:
+    from services.recorder.fixture_series import read_fixture_series
+    from services.vf.plot_fixtures import plot_fixtures
+
+    series = read_fixture_series(args.file, args.session)
+    out = args.output or args.file.with_suffix(".fixtures.png")
+    plot_fixtures(
+        series.t_s,
+        series.reference_position,
+        series.constrained_position,
+        series.reference_orientation,
+        series.constrained_orientation,
+        out,
+        position_active=series.position_active,
+        orientation_active=series.orientation_active,
+    )
+    print(f"wrote {out} ({len(series.t_s)} samples, {series.t_s[-1]:.1f} s)")
+    return 0
 
 
 # -- record ---------------------------------------------------------------------------------
