@@ -30,6 +30,17 @@ def torso_vertex_mask(vertices: np.ndarray, frame: ThoraxFrame, navel: np.ndarra
     return (height > low) & (height < frame.jugular_height_m) & (radial < TORSO_RADIUS_M)
 
 
+def anterior_skin_error_mm(truth: AnatomyGeometry, fitted: AnatomyGeometry) -> float:
+    """Mean distance of the ground-truth anterior torso (the half the cameras see and the
+    exam uses) to the fitted skin."""
+    ids = truth.landmark_vertex_ids
+    vertices = truth.skin.vertices
+    mask = torso_vertex_mask(vertices, truth.frame, vertices[ids["navel"]])
+    mask &= truth.trunk_vertex_mask
+    mask &= (vertices - truth.frame.closest_axis_point(vertices)) @ truth.frame.anterior > 0
+    return float(1000.0 * fitted.skin.distance(vertices[mask]).mean())
+
+
 def skin_error_mm(truth: AnatomyGeometry, fitted: AnatomyGeometry) -> tuple[float, float]:
     ids = truth.landmark_vertex_ids
     mask = torso_vertex_mask(truth.skin.vertices, truth.frame, truth.skin.vertices[ids["navel"]])
@@ -72,6 +83,7 @@ def evaluate_fit(truth: AnatomyGeometry, fitted: AnatomyGeometry) -> dict[str, f
     return {
         "skin_err_mm_mean": mean,
         "skin_err_mm_p95": p95,
+        "skin_err_anterior_mm_mean": anterior_skin_error_mm(truth, fitted),
         "rib_err_mm": rib_error_mm(truth, fitted),
         **anthropometric_errors_cm(truth, fitted),
     }

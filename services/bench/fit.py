@@ -88,6 +88,7 @@ def run(
     }
     details = {
         "skin_err_mm_p95_mean": float(np.mean([f["skin_err_mm_p95"] for f in fast])),
+        "skin_err_anterior_mm_mean": float(np.mean([f["skin_err_anterior_mm_mean"] for f in fast])),
         "gap_min_mm": float(min(f["gap_min_mm"] for f in fast)),
         "baseline_skin_err_mm_mean": float(np.mean([b["skin_err_mm_mean"] for b in baseline]))
         if baseline

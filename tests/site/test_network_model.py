@@ -205,7 +205,7 @@ def test_order_preserved_across_a_rule_change():
     [("uniform", 0.4, 50.0, 0.23), ("uniform", 5.0, 51.87, 1.72), ("normal", 5.0, 54.51, 3.19)],
 )
 def test_documented_table_of_delivered_delay_at_1khz(dist, jitter, mean, std):
-    """The figures NETWORK.md quotes for 50 ms delay at 1 kHz with order preserved."""
+    """The figures docs/network.md quotes for 50 ms delay at 1 kHz with order preserved."""
     rule = LatencyRule(delay_ms=50.0, jitter_ms=jitter, jitter_distribution=dist)
     assert ordered_delay_moments(rule, 1.0) == pytest.approx((mean, std), abs=0.01)
     d = delays_ms(*run(rule, 40000, 1.0))
