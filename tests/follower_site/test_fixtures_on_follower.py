@@ -134,7 +134,10 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
                 off = slot.last
                 assert off is not None and not off.enabled
                 assert np.allclose(off.position_error, 0.0, atol=1e-9)
-                assert np.allclose(follower.last_result.constrained_position, off.position)
+                # (read from another thread than the loop's: within a cycle's step)
+                assert np.allclose(
+                    follower.last_result.constrained_position, off.position, atol=1e-3
+                )
                 assert wait_for(
                     lambda: any(r.message.kind == "vf.off" for r in events.drain()), 2.0
                 )
