@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from services.leader.cli import _add_network_arguments, make_injector
 from services.site.site_options import (
@@ -25,6 +26,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="comma-separated sites the lockstep clock waits for (with --clock lockstep)",
     )
     parser.add_argument("--estop", action="store_true", help="start e-stopped (no motion)")
+    parser.add_argument(
+        "--skin",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="ground-truth patient: an `anatomy synth` folder or a skin mesh in the base "
+        "frame (default: the built-in analytic chest)",
+    )
     parser.add_argument(
         "--vf",
         choices=["on", "off"],
@@ -106,7 +115,9 @@ def run(args: argparse.Namespace) -> int:
             "vf_solver": args.vf_solver,
         },
     )
-    arm = build_simulated_arm()
+    from services.follower.site import load_skin
+
+    arm = build_simulated_arm(load_skin(args.skin) if args.skin is not None else None)
     with site:
         attach_clock(clock, site)
         fixtures = FixtureSlot(solver=args.vf_solver, enabled=args.vf == "on")

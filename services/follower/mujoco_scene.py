@@ -68,7 +68,8 @@ class SceneOptions:
     compensated by KUKA's firmware); raise it to study unmodelled friction."""
     armature: float = 0.0
     """kg·m² of rotor inertia on each joint; give the same value to `RobotModel`."""
-    pedestal_height: float = 0.9
+    pedestal_height: float = 1.0
+    """The robot base is 1 m above the floor, as the anatomy site's room has it."""
     tissue: TissueParameters = field(default_factory=TissueParameters)
     solver_iterations: int = 20
     home_q: tuple[float, ...] | None = None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,42 @@ class SimulatedArm:
     model: Any
     scene: Any
     q0: np.ndarray = field(default_factory=lambda: np.zeros(7))
+
+
+def load_skin(path: Path) -> Any:
+    """The ground-truth skin for the scene: an `anatomy synth` folder (or its
+    ground_truth/anatomy.npz), or any triangle mesh file open3d reads (.ply, .obj, .stl),
+    in the robot base frame. The height field covers the torso facing the robot."""
+    from services.follower.patient_surface import heightfield_from_mesh
+
+    path = Path(path)
+    if path.is_dir():
+        path = (
+            path / "ground_truth" / "anatomy.npz"
+            if (path / "ground_truth").is_dir()
+            else path / "anatomy.npz"
+        )
+    if path.suffix == ".npz":
+        with np.load(path) as data:
+            vertices, faces = data["skin_vertices"], data["skin_faces"]
+    else:
+        import open3d as o3d
+
+        mesh = o3d.io.read_triangle_mesh(str(path))
+        vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
+    if len(faces) == 0:
+        raise ValueError(f"{path}: no triangles")
+    vertices = np.asarray(vertices, float)
+    faces = np.asarray(faces)
+    # The torso: within 25 cm of the mid-sagittal plane, 70 cm tall around the chest.
+    centroids = vertices[faces].mean(axis=1)
+    near_midline = np.abs(centroids[:, 1] - np.median(vertices[:, 1])) < 0.25
+    chest_z = np.median(centroids[near_midline, 2]) if near_midline.any() else 0.0
+    torso = near_midline & (np.abs(centroids[:, 2] - chest_z) < 0.35)
+    if not torso.any():
+        raise ValueError(f"{path}: no torso in front of the robot")
+    used, compact = np.unique(faces[torso], return_inverse=True)
+    return heightfield_from_mesh(vertices[used], compact.reshape(-1, 3))
 
 
 def build_simulated_arm(skin: Any = None) -> SimulatedArm:

@@ -63,9 +63,11 @@ def test_model_is_a_valid_wire_message_in_the_robot_base_frame(fitted):
         "left_ics4_mcl",
     ]
     assert {"total_s", "body_fit_s", "scan_s"} <= set(model.timings_s)
-    # the chest faces the robot: in front of it, at about x = 0.6–0.7
+    # the chest faces the robot: in front of it, where the room puts the patient
+    from services.anatomy.patient_placement import CHEST_X_M
+
     for point in model.exam_points:
-        assert 0.5 < point.position[0] < 0.8
+        assert CHEST_X_M - 0.15 < point.position[0] < CHEST_X_M + 0.15
         assert np.isclose(np.linalg.norm(point.normal), 1.0, atol=1e-6)
         assert point.normal[0] > 0.3  # into the body, away from the robot
 
