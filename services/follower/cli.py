@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from services.leader.cli import _add_network_arguments, make_injector
 from services.site.site_options import (
+    add_network_arguments,
     add_site_arguments,
     attach_clock,
     clock_from_args,
+    make_injector,
     transport_from_args,
 )
 
@@ -17,7 +18,7 @@ from services.site.site_options import (
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("follower", help="run the follower (robot) site")
     add_site_arguments(parser, "follower")
-    _add_network_arguments(parser)
+    add_network_arguments(parser)
     parser.add_argument("--rate", type=float, default=1000.0, help="loop rate (Hz)")
     parser.add_argument("--duration", type=float, default=None, help="seconds, then exit")
     parser.add_argument(

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 
 from services.site.site_options import (
+    add_network_arguments,
     add_site_arguments,
     attach_clock,
     clock_from_args,
+    make_injector,
     transport_from_args,
 )
 
@@ -15,29 +17,11 @@ from services.site.site_options import (
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("leader", help="run the leader (haptic) site")
     add_site_arguments(parser, "leader")
-    _add_network_arguments(parser)
+    add_network_arguments(parser)
     parser.add_argument("--device", choices=["figure-eight"], default="figure-eight")
     parser.add_argument("--rate", type=float, default=1000.0, help="loop rate (Hz)")
     parser.add_argument("--duration", type=float, default=None, help="seconds, then exit")
     parser.set_defaults(run=run)
-
-
-def _add_network_arguments(parser: argparse.ArgumentParser) -> None:
-    try:
-        from services.site.network_options import add_network_arguments
-    except ImportError:
-        return
-    add_network_arguments(parser)
-
-
-def make_injector(args: argparse.Namespace):
-    from services.site.network_injector import NetworkInjector
-
-    try:
-        from services.site.network_options import rules_from_args
-    except ImportError:
-        return NetworkInjector(seed=args.seed)
-    return NetworkInjector(rules_from_args(args), seed=args.seed)
 
 
 def run(args: argparse.Namespace) -> int:

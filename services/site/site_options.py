@@ -68,3 +68,18 @@ def attach_clock(clock, site) -> None:
     attach = getattr(clock, "attach", None)
     if attach is not None:
         attach(site)
+
+
+def add_network_arguments(parser: argparse.ArgumentParser) -> None:
+    """The injected-network flags (--delay, --jitter, --loss, ...)."""
+    from services.site.network_options import add_network_arguments as add
+
+    add(parser)
+
+
+def make_injector(args: argparse.Namespace):
+    """The site's network model from the flags (identity when none is given)."""
+    from services.site.network_injector import NetworkInjector
+    from services.site.network_options import rules_from_args
+
+    return NetworkInjector(rules_from_args(args), seed=args.seed)
