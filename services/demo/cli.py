@@ -34,6 +34,29 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _wait_for_sites(
+    session: str, hub: str, sites: list[str], procs: dict, timeout_s: float = 120.0
+) -> bool:
+    """Until every site's liveliness token is seen (a site loads its models first)."""
+    from services.site.zenoh_config import TransportOptions, open_session
+
+    options = TransportOptions(connect=[hub], listen=["tcp/127.0.0.1:0"])
+    deadline = time.monotonic() + timeout_s
+    with open_session(options) as zs:
+        while time.monotonic() < deadline:
+            if any(p.poll() is not None for p in procs.values()):
+                return False
+            alive = {
+                str(r.ok.key_expr).rsplit("/", 1)[-1]
+                for r in zs.liveliness().get(f"pleura/{session}/alive/*", timeout=1.0)
+                if r.ok is not None
+            }
+            if set(sites) <= alive:
+                return True
+            time.sleep(0.2)
+    return False
+
+
 def _pleura(*args: str) -> list[str]:
     return [sys.executable, "-m", "services.cli", *args]
 
@@ -59,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         start("follower", follower_args)
         start("recorder", ["record", *common, *peer, "-o", str(mcap)])
-        time.sleep(1.0)
+        if not _wait_for_sites(args.session, hub, ["follower", "recorder"], procs):
+            raise RuntimeError("the follower or the recorder did not come up; see the logs")
         start("leader", ["leader", *common, *peer, "--duration", str(args.duration)])
         t0 = time.monotonic()
         while procs["leader"].poll() is None:
