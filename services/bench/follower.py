@@ -61,7 +61,7 @@ class PressingDevice:
 
 def _leader(port: int, seconds: float, ready, done) -> None:
     options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
-    with Site("leader", SESSION, options) as site:
+    with Site("leader", SESSION, options, rt_priority=20) as site:
         leader = LeaderSite(site, PressingDevice(), rt_priority=20)
         ready.set()
         leader.run(seconds)
@@ -75,7 +75,7 @@ def run_live(seconds: float = 60.0, port: int = 17530) -> dict[str, float]:
     options = TransportOptions(listen=[f"tcp/127.0.0.1:{port}"])
     cycle_ns: list[int] = []
     forces: list[np.ndarray] = []
-    with Site("follower", SESSION, options) as site:
+    with Site("follower", SESSION, options, rt_priority=20) as site:
         follower = FollowerSite(site, arm, rt_priority=20)
         leader = ctx.Process(target=_leader, args=(port, seconds + 1.0, ready, done))
         leader.start()

@@ -90,8 +90,7 @@ def _setup() -> tuple[RobotModel, SimRobot, np.ndarray]:
 def _measure_core(n: int, warmup: int) -> dict:
     model, sim, start = _setup()
     skin = sim.scene.skin
-    core = FollowerCore(sim, model, skin_distance=skin.distance,
-                        skin_normal=skin.normal_below)
+    core = FollowerCore(sim, model, skin_distance=skin.distance, skin_normal=skin.normal_below)
     quat = matrix_to_quat(PROBE_FACING_PATIENT)
     period_ns = 1_000_000
     samples, cpu, forces, modes = [], [], [], set()
@@ -99,8 +98,13 @@ def _measure_core(n: int, warmup: int) -> dict:
         now = (k + 1) * period_ns
         target = press_trajectory(skin, k * 1e-3, start)
         command = LeaderCommand(
-            epoch=1, seq=k, send_time_ns=now, position=tuple(target.tolist()),
-            orientation=quat, engaged=True, echo_send_time_ns=now - period_ns // 2,
+            epoch=1,
+            seq=k,
+            send_time_ns=now,
+            position=tuple(target.tolist()),
+            orientation=quat,
+            engaged=True,
+            echo_send_time_ns=now - period_ns // 2,
         )
         c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
@@ -134,8 +138,7 @@ def _measure_control_sim(n: int, warmup: int) -> dict:
     controller = CartesianImpedanceController.for_model(model)
     observer = MomentumObserver(model.n_joints)
     rotation = PROBE_FACING_PATIENT
-    stages: dict[str, list[int]] = {"control_sim": [], "dynamics": [], "impedance": [],
-                                    "step": []}
+    stages: dict[str, list[int]] = {"control_sim": [], "dynamics": [], "impedance": [], "step": []}
     for k in range(n + warmup):
         reference = press_trajectory(skin, k * 1e-3, start)
         t0 = time.perf_counter_ns()

@@ -43,7 +43,7 @@ def _free_port() -> int:
 
 def _sender(port: int, rate_hz: float, ready: Any, done: Any, results: Any) -> None:
     options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
-    with Site("leader", SESSION, options, stats_period_s=0) as site:
+    with Site("leader", SESSION, options, stats_period_s=0, rt_priority=20) as site:
         publisher = site.publisher(site.keys.leader_cmd, LeaderCommand)
         fields = {"position": (0.55, 0.01, 0.42), "orientation": (1.0, 0.0, 0.0, 0.0)}
         loop = FixedRateLoop(int(1e9 / rate_hz), site.clock)
@@ -106,7 +106,7 @@ def run(
     sender_loop: dict[str, Any] = {}
     receiver_timer: dict[str, float] = {}
     options = TransportOptions(listen=[f"tcp/127.0.0.1:{port}"])
-    with Site("follower", SESSION, options, stats_period_s=0) as site:
+    with Site("follower", SESSION, options, stats_period_s=0, rt_priority=20) as site:
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
         target = "follower" if direction == "in" else "leader"
         child.start()

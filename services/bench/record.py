@@ -59,7 +59,7 @@ def run(
     duration_s: float = 60.0,
     keys: int = 5,
     rate_hz: int = 1000,
-    rt_priority: int | None = None,
+    rt_priority: int | None = 20,
     congestion: str = "drop",
 ) -> dict[str, Any]:
     """`rt_priority`: both processes under SCHED_FIFO (as `--rt-priority` sites run);
@@ -72,20 +72,49 @@ def run(
     with tempfile.TemporaryDirectory(prefix="pleura-bench-record-") as tmp:
         path = Path(tmp) / "bench.mcap"
         publisher = subprocess.Popen(
-            _python("-m", "services.bench.record", "--publish", "--port", str(port),
-                    "--duration", str(duration_s), "--keys", str(keys), "--rate", str(rate_hz),
-                    "--congestion", congestion, *rt),
-            cwd=ROOT, env=_env(), stdout=subprocess.PIPE, text=True,
+            _python(
+                "-m",
+                "services.bench.record",
+                "--publish",
+                "--port",
+                str(port),
+                "--duration",
+                str(duration_s),
+                "--keys",
+                str(keys),
+                "--rate",
+                str(rate_hz),
+                "--congestion",
+                congestion,
+                *rt,
+            ),
+            cwd=ROOT,
+            env=_env(),
+            stdout=subprocess.PIPE,
+            text=True,
         )
         recorder = None
         try:
             _wait_line(publisher, "listening", 30)
             recorder = subprocess.Popen(
-                _python("-m", "services.cli", "record", "-o", str(path),
-                        "--keys", f"{KEY_PREFIX}/**",
-                        "--connect", f"tcp/127.0.0.1:{port}", "--listen", "tcp/127.0.0.1:0",
-                        *rt),
-                cwd=ROOT, env=_env(), stdout=subprocess.PIPE, text=True,
+                _python(
+                    "-m",
+                    "services.cli",
+                    "record",
+                    "-o",
+                    str(path),
+                    "--keys",
+                    f"{KEY_PREFIX}/**",
+                    "--connect",
+                    f"tcp/127.0.0.1:{port}",
+                    "--listen",
+                    "tcp/127.0.0.1:0",
+                    *rt,
+                ),
+                cwd=ROOT,
+                env=_env(),
+                stdout=subprocess.PIPE,
+                text=True,
             )
             _wait_line(recorder, "(ready)", 30)
             out, _ = publisher.communicate(timeout=duration_s + 60)
@@ -110,12 +139,16 @@ def run(
     }
     mode = "normal scheduling" if rt_priority is None else f"SCHED_FIFO {rt_priority}"
     mode += f", congestion {congestion}"
-    print(f"publisher ({mode}): {keys} keys x {rate_hz} Hz for {duration_s:.0f} s, sent {sent}, "
-          f"loop deadline misses {sent_info['loop_miss_pct']:.3f} %")
-    print(f"recorder: received {rec_summary['received']}, written {written}, "
-          f"queue dropped {rec_summary['dropped']}, "
-          f"queue max {rec_summary['queue_max']} of {rec_summary['queue_size']}, "
-          f"{rec_summary['chunks']} chunks, file {size / 1e6:.2f} MB")
+    print(
+        f"publisher ({mode}): {keys} keys x {rate_hz} Hz for {duration_s:.0f} s, sent {sent}, "
+        f"loop deadline misses {sent_info['loop_miss_pct']:.3f} %"
+    )
+    print(
+        f"recorder: received {rec_summary['received']}, written {written}, "
+        f"queue dropped {rec_summary['dropped']}, "
+        f"queue max {rec_summary['queue_max']} of {rec_summary['queue_size']}, "
+        f"{rec_summary['chunks']} chunks, file {size / 1e6:.2f} MB"
+    )
     print(json.dumps(result), flush=True)
     return result
 
@@ -128,7 +161,8 @@ def _count(path: Path) -> int:
     if summary is None or summary.statistics is None:
         raise RuntimeError(f"{path} is not a finished recording")
     return sum(
-        n for cid, n in summary.statistics.channel_message_counts.items()
+        n
+        for cid, n in summary.statistics.channel_message_counts.items()
         if summary.channels[cid].topic.startswith(KEY_PREFIX)
     )
 
@@ -179,9 +213,12 @@ def publish(
             t = cycle / rate_hz
             for i, pub in enumerate(pubs):
                 message = LeaderCommand(
-                    epoch=epoch, seq=cycle + 1, send_time_ns=time.monotonic_ns(),
+                    epoch=epoch,
+                    seq=cycle + 1,
+                    send_time_ns=time.monotonic_ns(),
                     position=(0.1 * math.sin(t + i), 0.05 * math.sin(2 * t), 0.3),
-                    orientation=(1.0, 0.0, 0.0, 0.0), engaged=True,
+                    orientation=(1.0, 0.0, 0.0, 0.0),
+                    engaged=True,
                 )
                 pub.put(encode(message))
                 sent += 1
@@ -202,8 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--congestion", choices=["drop", "block"], default="drop")
     args = parser.parse_args(argv)
     if args.publish:
-        publish(args.port, args.duration, args.keys, args.rate, args.rt_priority,
-                args.congestion)
+        publish(args.port, args.duration, args.keys, args.rate, args.rt_priority, args.congestion)
     else:
         run(args.duration, args.keys, args.rate, args.rt_priority, args.congestion)
     return 0

@@ -27,6 +27,8 @@ SESSION = "benchwire"
 RAW_PING = "bench/raw/ping"
 RAW_PONG = "bench/raw/pong"
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
+RT_PRIORITY = 20
+"""As `pleura leader` and `pleura follower` run by default (where the system allows it)."""
 
 
 def _command_fields() -> dict[str, object]:
@@ -63,7 +65,7 @@ def payload_sizes() -> tuple[int, int]:
 def _ponger(port: int, ready: mp.Event, done: mp.Event) -> None:
     _, pong_size = payload_sizes()
     options = TransportOptions(listen=[f"tcp/127.0.0.1:{port}"])
-    with Site("follower", SESSION, options, stats_period_s=0) as site:
+    with Site("follower", SESSION, options, stats_period_s=0, rt_priority=RT_PRIORITY) as site:
         raw_pub = site.session.declare_publisher(RAW_PONG, **publisher_qos(StreamKind.CONTROL))
         pad = bytes(pong_size - 8)
 
@@ -96,7 +98,7 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     pleura_sent = 0
     options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
     try:
-        with Site("leader", SESSION, options, stats_period_s=0) as site:
+        with Site("leader", SESSION, options, stats_period_s=0, rt_priority=RT_PRIORITY) as site:
             raw_pub = site.session.declare_publisher(RAW_PING, **publisher_qos(StreamKind.CONTROL))
 
             def on_raw(sample: zenoh.Sample) -> None:

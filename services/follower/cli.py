@@ -106,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         clock=clock,
         injector=injector,
         seed=args.seed,
+        rt_priority=args.rt_priority,
         parameters={
             "rate_hz": args.rate,
             "robot": "simulated KUKA LBR iiwa 14 R820 + probe (MuJoCo)",

@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
         clock=clock,
         injector=make_injector(args),
         seed=args.seed,
+        rt_priority=args.rt_priority,
         parameters={"device": args.device, "rate_hz": args.rate},
     )
     with site:

@@ -255,7 +255,12 @@ class Site:
         seed: int = 0,
         parameters: dict[str, Any] | None = None,
         stats_period_s: float = 1.0,
+        rt_priority: int | None = None,
     ) -> None:
+        """`rt_priority`: run the site's threads under SCHED_FIFO at this priority, where the
+        system allows it. Set before the session opens, so Zenoh's own threads inherit it: a
+        1 kHz site's network threads then wake as promptly as its loop (they block on their
+        sockets; nothing spins)."""
         self.name = name
         self.keys = SessionKeys(session)
         self.transport = transport or TransportOptions.for_site(name)
@@ -265,6 +270,7 @@ class Site:
         self.parameters = dict(parameters or {})
         self.epoch = new_epoch()
         self.stats_period_s = stats_period_s
+        self.rt_priority = rt_priority
         self.session: zenoh.Session = None  # type: ignore[assignment]
         self._counters: list[StreamCounters] = []
         self._counters_by_key: dict[str, list[StreamCounters]] = {}
@@ -278,6 +284,10 @@ class Site:
 
     # -- lifetime ---------------------------------------------------------------------
     def open(self) -> Site:
+        if self.rt_priority:
+            from services.site.rate_loop import make_thread_realtime
+
+            make_thread_realtime(self.rt_priority)
         self.session = open_session(self.transport)
         self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
         self._declared.append(

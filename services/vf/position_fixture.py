@@ -164,7 +164,11 @@ class PositionFixture:
         return ConstraintRows(a, b, rib, sd, g, rib0)
 
     def _signed(
-        self, x4: tuple[float, float, float], d0: float, tri: int, feature: int,
+        self,
+        x4: tuple[float, float, float],
+        d0: float,
+        tri: int,
+        feature: int,
         x: tuple[float, float, float],
     ) -> tuple[float, tuple[float, float, float]]:
         """Signed distance and outward direction at the nearest feature. Beyond the voxel
@@ -178,9 +182,7 @@ class PositionFixture:
             out = self._interior.exit_direction(x[0], x[1], x[2])
             sgn = -1.0 if out is not None else 1.0
         else:
-            pn = self._topo.pseudonormal(
-                tri if feature == 0 else int(self._feat[tri, feature - 1])
-            )
+            pn = self._topo.pseudonormal(tri if feature == 0 else int(self._feat[tri, feature - 1]))
             sgn = 1.0 if vx * pn[0] + vy * pn[1] + vz * pn[2] >= 0.0 else -1.0
             out = None
         if d0 > 1e-12:
@@ -199,9 +201,7 @@ class PositionFixture:
         self.x = (float(x[0]), float(x[1]), float(x[2]))
         self.was_active = False
 
-    def step(
-        self, ref: tuple[float, float, float], dt: float, near_skin: bool
-    ) -> PositionStep:
+    def step(self, ref: tuple[float, float, float], dt: float, near_skin: bool) -> PositionStep:
         """Advance the constrained reference one cycle toward `ref`."""
         prm = self.params
         if self.x is None:
@@ -255,7 +255,11 @@ class PositionFixture:
         return self._accept((x[0] + zx, x[1] + zy, x[2] + zz), True, act, inside, m)
 
     def _accept(
-        self, x: tuple[float, float, float], active: bool, ribs: tuple[int, ...], inside: bool,
+        self,
+        x: tuple[float, float, float],
+        active: bool,
+        ribs: tuple[int, ...],
+        inside: bool,
         m: int,
     ) -> PositionStep:
         self.x = x
