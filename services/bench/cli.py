@@ -18,6 +18,16 @@ BENCHES = {
 
 
 SUMMARY_FIELDS = {
+    "fit": [
+        "fit_s_median",
+        "baseline_fit_s_median",
+        "speedup",
+        "skin_err_mm_mean",
+        "rib_err_mm_mean",
+        "nd_err_cm_mean",
+        "nrbb_err_cm_mean",
+        "nlbb_err_cm_mean",
+    ],
     "vf": [
         "step_us_p50",
         "step_us_p99",
