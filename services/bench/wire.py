@@ -75,8 +75,17 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event) -> None:
         site.session.declare_subscriber(RAW_PING, on_raw)
         state_pub = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
 
+        # The application's part (the robot state) is the same every time; the echo of the
+        # command is what changes. Only the transport's work is timed beside raw Zenoh.
+        template = _state_fields(LeaderCommand(epoch=1, seq=1, send_time_ns=1, **_command_fields()))
+
         def on_cmd(received: Received[LeaderCommand]) -> None:
-            state_pub.send(**_state_fields(received.message))
+            cmd = received.message
+            fields = dict(template)
+            fields["echo_epoch"] = cmd.epoch
+            fields["echo_seq"] = cmd.seq
+            fields["echo_send_time_ns"] = cmd.send_time_ns
+            state_pub.send(**fields)
 
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
         ready.set()
