@@ -135,7 +135,10 @@ def run(args: argparse.Namespace) -> int:
         # A model already published on the session (late joiner): ask for it meanwhile.
         threading.Thread(target=follower.fetch_model, name="fetch-model", daemon=True).start()
         on_stop_signal(follower.stop)
-        follower.run(args.duration)
+        try:
+            follower.run(args.duration)
+        finally:
+            follower.close()
         stats = follower.loop.statistics()
         print(
             f"follower: {stats.cycles} cycles, {stats.miss_pct:.3f} % deadline misses, "

@@ -29,11 +29,9 @@ log = logging.getLogger("pleura.follower.vf")
 
 
 def _background_priority() -> None:
-    """The worker yields the CPU to the 1 kHz loop whenever both want it."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-    except (AttributeError, OSError):
-        os.nice(19)
+    """The worker yields to the site: the 1 kHz loop runs SCHED_FIFO and always wins a core;
+    among ordinary processes the build comes after the leader, recorder and the rest."""
+    os.nice(10)
 
 
 def build_geometry_files(model_payload: bytes, params: VFParams, directory: str) -> str:
@@ -75,6 +73,7 @@ class FixtureSlot:
         self._executor: ProcessPoolExecutor | None = None
         self._directories: list[str] = []
         self._last_digest = ""
+        self._closing = False
         self.rejected_models = 0
 
     # -- model loading (any thread) ------------------------------------------------------
@@ -109,6 +108,8 @@ class FixtureSlot:
             try:
                 geometry = FixtureGeometry.from_directory(f.result(), mmap=True)
             except Exception as exc:  # a bad model must not take the follower down
+                if self._closing:
+                    return
                 self.rejected_models += 1
                 log.error("anatomy model refused, fixtures unchanged: %s", exc)
                 return
@@ -125,8 +126,13 @@ class FixtureSlot:
             self._pending = geometry
 
     def close(self) -> None:
+        self._closing = True
         if self._executor is not None:
-            self._executor.shutdown(wait=False, cancel_futures=True)
+            # The worker holds no state worth waiting for: end it, so the site exits at once.
+            for process in list(getattr(self._executor, "_processes", {}).values()):
+                process.terminate()
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
         for directory in self._directories:  # the mappings stay valid after the unlink
             shutil.rmtree(directory, ignore_errors=True)
         self._directories.clear()

@@ -213,7 +213,11 @@ class FollowerSite:
         self.loop.run(self.cycle, max_cycles=cycles)
 
     def stop(self) -> None:
+        """Safe from a signal handler: only asks the loop to end."""
         self.loop.stop()
         self.site.clock.stop()
+
+    def close(self) -> None:
+        """After the loop has ended: the fixtures' worker process goes too."""
         if self.fixtures is not None:
             self.fixtures.close()

@@ -145,3 +145,4 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
         finally:
             follower.stop()
             runner.join(5)
+            follower.close()

@@ -67,3 +67,4 @@ def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
         finally:
             follower.stop()
             runner.join(5)
+            follower.close()
