@@ -140,7 +140,7 @@ class OsqpSolver:
         up[self._n :] = bound
         s = self._solver
         s.update(q=-target, l=lo, u=up, Ax=ad.ravel(order="F"))
-        r = s.solve()
+        r = s.solve(raise_error=False)  # a failed solve is ours to count, not an exception
         if r.info.status_val not in (1, 2):
             return None
         return np.array(r.x)
