@@ -81,7 +81,7 @@ def serve(args: argparse.Namespace) -> int:
 
 def _fit_at_start(anatomy, args: argparse.Namespace) -> None:
     from services.anatomy.capture_io import load_captures
-    from services.anatomy.commands import _capture_folder as capture_folder
+    from services.anatomy.commands import capture_folder
     from services.anatomy.fit_pipeline import fit_anatomy
 
     folder = capture_folder(args.fit_captures)

@@ -38,7 +38,7 @@ def synth(
     return out_dir
 
 
-def _capture_folder(input_dir: Path) -> Path:
+def capture_folder(input_dir: Path) -> Path:
     input_dir = Path(input_dir)
     if (input_dir / MANIFEST).exists():
         return input_dir
@@ -56,7 +56,7 @@ def fit(
     iteration_scale: float = 1.0,
 ) -> AnatomyModel:
     """Fit the captures in input_dir (or input_dir/captures) and save the model as .npz."""
-    folder = _capture_folder(input_dir)
+    folder = capture_folder(input_dir)
     if subject_id is None:
         tag = folder / "subject.txt"
         subject_id = tag.read_text().strip() if tag.exists() else folder.parent.name
