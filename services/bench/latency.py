@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
-import socket
 import threading
 import time
 from typing import Any
@@ -27,18 +26,13 @@ from schemas import LatencyRule, LeaderCommand
 from services.site.network_control import set_network_rules
 from services.site.rate_loop import FixedRateLoop
 from services.site.site import Received, Site
-from services.site.zenoh_config import TransportOptions
+from services.site.zenoh_config import TransportOptions, free_loopback_port
 
 SESSION = "benchlatency"
 TARGET_MS = 0.5
 _GUARD_NS = 20_000_000
 """Samples sent in the first 20 ms after a change are not counted (rule just applied)."""
 
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _sender(port: int, rate_hz: float, ready: Any, done: Any, results: Any) -> None:
@@ -92,7 +86,7 @@ def run(
     """Sweep the requested delays; print a table and a JSON last line; return the figures."""
     if direction not in ("in", "out"):
         raise ValueError("direction must be 'in' (receiver's inbound) or 'out' (sender's)")
-    port = _free_port()
+    port = free_loopback_port()
     ctx = mp.get_context("spawn")  # Zenoh sessions must be opened after any fork
     ready, done, results = ctx.Event(), ctx.Event(), ctx.Queue()
     child = ctx.Process(target=_sender, args=(port, rate_hz, ready, done, results), daemon=True)

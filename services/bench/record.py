@@ -14,7 +14,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -22,14 +21,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from services.site.zenoh_config import free_loopback_port
+
 ROOT = Path(__file__).resolve().parents[2]
 KEY_PREFIX = "pleura/bench/stream"
 
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def _python(*args: str) -> list[str]:
@@ -67,7 +63,7 @@ def run(
     out of the count, leaving what the recorder loses."""
     if congestion not in ("drop", "block"):
         raise ValueError("congestion must be drop or block")
-    port = _free_port()
+    port = free_loopback_port()
     rt = [] if rt_priority is None else ["--rt-priority", str(rt_priority)]
     with tempfile.TemporaryDirectory(prefix="pleura-bench-record-") as tmp:
         path = Path(tmp) / "bench.mcap"

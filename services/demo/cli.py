@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import argparse
 import signal
-import socket
 import subprocess
 import sys
 import time
 from datetime import datetime
 from pathlib import Path
+
+from services.site.zenoh_config import free_loopback_port
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,11 +38,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.set_defaults(run=run)
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _wait_for_sites(
@@ -75,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     run_dir = args.out / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
     run_dir.mkdir(parents=True, exist_ok=True)
     mcap = run_dir / "demo.mcap"
-    hub = f"tcp/127.0.0.1:{_free_port()}"
+    hub = f"tcp/127.0.0.1:{free_loopback_port()}"
     common = ["--session", args.session, "--seed", str(args.seed)]
     peer = ["--connect", hub, "--listen", "tcp/127.0.0.1:0"]
     follower_args = ["follower", *common, "--listen", hub, "--vf", args.vf]

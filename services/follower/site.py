@@ -180,7 +180,8 @@ class FollowerSite:
             self._fail("publishing", estop=False)
 
     def _publish(self, result: Any, now: int, deadline_ns: int) -> None:
-        force = float(np.max(np.abs(result.wrench[:3])))
+        fx, fy, fz = result.wrench[0], result.wrench[1], result.wrench[2]
+        force = float(max(abs(fx), abs(fy), abs(fz)))  # plain floats: no numpy call per cycle
         if force > self.max_force_n:
             self.max_force_n = force
         for transition in result.transitions:

@@ -8,6 +8,7 @@ those links completes the mesh of peers.
 from __future__ import annotations
 
 import json
+import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,3 +73,10 @@ def build_config(options: TransportOptions) -> zenoh.Config:
 def open_session(options: TransportOptions) -> zenoh.Session:
     """Open a session; use it as a context manager so it is always closed."""
     return zenoh.open(build_config(options))
+
+
+def free_loopback_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now (demos, benchmarks)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
