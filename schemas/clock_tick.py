@@ -10,13 +10,19 @@ from schemas.base import StreamMessage
 
 
 class ClockTick(StreamMessage):
-    """The driver's simulated time; participants run their cycles up to it."""
+    """The driver's simulated time; participants run their cycles up to it.
+
+    `published` maps each key the driver publishes on to its last sequence number, so a
+    participant can wait until the driver's state of this tick arrived before it runs the
+    cycle (the tick travels on another priority queue than the state and may overtake it).
+    """
 
     SCHEMA: ClassVar[str] = "pleura.ClockTick"
-    VERSION: ClassVar[str] = "1.0"
+    VERSION: ClassVar[str] = "1.1"
 
     sim_time_ns: int = Field(ge=0)
     period_ns: int = Field(gt=0)
+    published: dict[str, int] = Field(default_factory=dict)
 
 
 class ClockAck(StreamMessage):

@@ -66,6 +66,8 @@ def _translate(annotation: Any, meta: list[Any]) -> Any:
         return tuple[tuple(_translate(a, []) for a in args)]  # type: ignore[misc]
     if origin is list and len(args) == 1 and not bounds:
         return list[_translate(args[0], [])]  # type: ignore[misc]
+    if origin is dict and len(args) == 2 and args[0] is str and not bounds:
+        return dict[str, _translate(args[1], [])]  # type: ignore[misc]
     raise TypeError(f"no fast path for {annotation!r}")
 
 

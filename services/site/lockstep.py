@@ -60,12 +60,9 @@ class LockstepDriver:
     def _outputs_in(self) -> bool:
         """Every sample a participant sent before its ack has arrived here too."""
         assert self._site is not None
-        for ack in self._acked.values():
-            for key, seq in ack.published.items():
-                got = self._site.received_seq(key, ack.epoch)
-                if got is not None and got < seq:
-                    return False
-        return True
+        return all(
+            samples_arrived(self._site, ack.published, ack.epoch) for ack in self._acked.values()
+        )
 
     def _caught_up(self) -> bool:
         return self._acks_in() and self._outputs_in()
@@ -95,8 +92,13 @@ class LockstepDriver:
             return True
 
     def cycle_done(self, deadline_ns: int) -> None:
+        assert self._site is not None
         self._last_tick = deadline_ns
-        self._tick_pub.publish(sim_time_ns=deadline_ns, period_ns=self.period_ns)
+        self._tick_pub.publish(
+            sim_time_ns=deadline_ns,
+            period_ns=self.period_ns,
+            published=stream_seqs(self._site),
+        )
 
     def stop(self) -> None:
         with self._cond:
@@ -111,6 +113,8 @@ class LockstepParticipant(LockstepClock):
         super().__init__(0)
         self._site: Site | None = None
         self._ticked = threading.Event()
+        self._tick: ClockTick | None = None
+        self.stall_warn_s = 5.0
 
     def attach(self, site: Site) -> None:
         self._site = site
@@ -126,12 +130,40 @@ class LockstepParticipant(LockstepClock):
 
     def _on_tick(self, received: Received[ClockTick]) -> None:
         self._ticked.set()
+        self._tick = received.message
         self.advance_to(received.message.sim_time_ns)
+
+    def sleep_until(self, deadline_ns: int) -> bool:
+        if not super().sleep_until(deadline_ns):
+            return False
+        # The driver's state of this tick may still be in flight behind the tick: wait for it.
+        assert self._site is not None
+        tick, waited = self._tick, time.monotonic()
+        while tick is not None and not samples_arrived(self._site, tick.published, tick.epoch):
+            if self.stopped:
+                return False
+            if time.monotonic() - waited > self.stall_warn_s:
+                log.warning("lockstep waiting for the driver's samples of t=%d ns", deadline_ns)
+                waited = time.monotonic()
+            time.sleep(0.0001)
+        return True
 
     def _ack(self, deadline_ns: int) -> None:
         assert self._site is not None
         self._ack_pub.publish(
-            site=self._site.name,
-            sim_time_ns=deadline_ns,
-            published={k: v for k, v in self._site.published_seqs().items() if "/clock/" not in k},
+            site=self._site.name, sim_time_ns=deadline_ns, published=stream_seqs(self._site)
         )
+
+
+def stream_seqs(site: Site) -> dict[str, int]:
+    """Last sequence number of each stream `site` publishes, the clock's own keys left out."""
+    return {k: v for k, v in site.published_seqs().items() if "/clock/" not in k}
+
+
+def samples_arrived(site: Site, published: dict[str, int], epoch: int) -> bool:
+    """Every sample the sender `epoch` announced on a key `site` subscribes to has arrived."""
+    for key, seq in published.items():
+        got = site.received_seq(key, epoch)
+        if got is not None and got < seq:
+            return False
+    return True

@@ -77,6 +77,9 @@ class StreamCounters:
         self.window_received = 0
         self.last_recv_ns = 0
         self.gap_ns_max = 0
+        # Highest seq per sender epoch whose message is already in the queue or handled:
+        # what a lockstep clock may rely on (the tracker moves before the message lands).
+        self.delivered: dict[int, int] = {}
 
     def on_valid(self, recv_ns: int) -> None:
         if self.last_recv_ns:
@@ -180,6 +183,8 @@ class Subscription(Generic[M]):
         self.handler_errors = 0
         self.closed = False
         self._fixed_key = key if not any(c in key for c in "*$") else None
+        if self._fixed_key is not None:
+            self._counters(key)  # known as subscribed before its first sample (lockstep waits)
         self._subscriber = site.session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -225,6 +230,9 @@ class Subscription(Generic[M]):
             if len(self._queue) == self._queue.maxlen:
                 self.overflowed += 1
             self._queue.append(received)
+        if isinstance(message, StreamMessage):
+            delivered = counters.delivered
+            delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
 
     def drain(self) -> list[Received[M]]:
         """Every queued message since the last drain, oldest first."""
@@ -431,11 +439,15 @@ class Site:
         self._counters_by_key.setdefault(counters.key, []).append(counters)
 
     def received_seq(self, key: str, epoch: int) -> int | None:
-        """Last sequence number received on `key` from sender `epoch` (None: not subscribed)."""
+        """Highest sequence number from sender `epoch` delivered on `key` (None: not subscribed).
+
+        Delivered means queued for `drain` or handled, so a lockstep cycle that waits for it
+        is sure to see the message.
+        """
         found = self._counters_by_key.get(key)
         if not found:
             return None
-        return max(c.sequence.last_seq(epoch) for c in found)
+        return max(c.delivered.get(epoch, 0) for c in found)
 
     def published_seqs(self) -> dict[str, int]:
         """Last sequence number sent on each of this site's stream keys."""

@@ -31,10 +31,11 @@ odd_values = st.one_of(
 
 
 def test_the_hot_messages_have_a_fast_path() -> None:
-    for cls in (s.LeaderCommand, s.FollowerState, s.VFStatus, s.ClockTick, s.EStop):
+    hot = (s.LeaderCommand, s.FollowerState, s.VFStatus, s.ClockTick, s.ClockAck, s.EStop)
+    for cls in (*hot, s.ExamEvent):
         assert fast_decoder(cls) is not None
-    for cls in (s.AnatomyModel, s.UltrasoundFrame, s.ExamEvent):
-        assert fast_decoder(cls) is None  # bulk arrays and dicts stay with pydantic
+    for cls in (s.AnatomyModel, s.UltrasoundFrame):
+        assert fast_decoder(cls) is None  # bulk arrays stay with pydantic
 
 
 @pytest.mark.parametrize("message", FLAT, ids=lambda m: m.SCHEMA)
