@@ -23,6 +23,7 @@ from schemas.errors import (
 )
 from schemas.estop import EStop
 from schemas.exam_event import ExamEvent
+from schemas.exam_result import ExamResult, PointResult
 from schemas.fit_request import Capture, FitProgress, FitReply, FitRequest
 from schemas.follower_state import FollowerState
 from schemas.keys import FIT, SessionKeys, expected_schema, remap_session, session_of
@@ -48,6 +49,7 @@ __all__ = [
     "EStop",
     "ExamEvent",
     "ExamPoint",
+    "ExamResult",
     "FitProgress",
     "FitReply",
     "FitRequest",
@@ -64,6 +66,7 @@ __all__ = [
     "NonFinite",
     "OutOfRange",
     "PayloadError",
+    "PointResult",
     "RibTube",
     "SessionKeys",
     "SiteSettings",

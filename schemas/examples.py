@@ -103,6 +103,30 @@ def examples() -> dict[str, s.Message]:
         "pleura.ExamEvent": s.ExamEvent(
             **HEADER, site="leader", kind="exam.point_started", point="R2", values={"t_s": 1.5}
         ),
+        "pleura.ExamResult": s.ExamResult(
+            **HEADER,
+            exam_id="exam-1",
+            vf_enabled=True,
+            operator="expert",
+            seed=7,
+            budget_s=120.0,
+            miss_penalty_s=120.0,
+            points=[
+                s.PointResult(
+                    name="right_ics2_mcl",
+                    started_s=0.0,
+                    time_to_valid_s=31.5,
+                    failed=False,
+                    scored_s=31.5,
+                    time_in_contact_s=20.0,
+                    vf_activations=3,
+                    max_force_n=6.2,
+                ),
+                s.PointResult(name="left_ics4_mcl", started_s=31.5, failed=True, scored_s=240.0),
+            ],
+            total_s=271.5,
+            failures=1,
+        ),
         "pleura.LinkStatistics": s.LinkStatistics(
             **HEADER, site="follower", streams=[s.StreamStatistics(key="pleura/x/leader/cmd")]
         ),

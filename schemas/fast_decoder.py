@@ -49,7 +49,11 @@ def _translate(annotation: Any, meta: list[Any]) -> Any:
     bounds = _metadata(meta)
     if annotation is float:
         if finite:
-            bounds = {"ge": -FLOAT_MAX, "le": FLOAT_MAX, **bounds}
+            # Finite = within ±FLOAT_MAX, on each side the model has no bound of its own.
+            if "ge" not in bounds and "gt" not in bounds:
+                bounds["ge"] = -FLOAT_MAX
+            if "le" not in bounds and "lt" not in bounds:
+                bounds["le"] = FLOAT_MAX
         return Annotated[float, msgspec.Meta(**bounds)] if bounds else float
     if annotation is int:
         return Annotated[int, msgspec.Meta(**bounds)] if bounds else int

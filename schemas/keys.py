@@ -10,6 +10,7 @@ from schemas.base import Message
 from schemas.clock_tick import ClockAck, ClockTick
 from schemas.estop import EStop
 from schemas.exam_event import ExamEvent
+from schemas.exam_result import ExamResult
 from schemas.fit_request import FitProgress
 from schemas.follower_state import FollowerState
 from schemas.leader_command import LeaderCommand
@@ -99,6 +100,11 @@ class SessionKeys:
     def exam_events(self) -> str:
         return f"{self.prefix}/exam/events"
 
+    @property
+    def exam_result(self) -> str:
+        """One ExamResult per finished (or aborted) exam."""
+        return f"{self.prefix}/exam/result"
+
     def net_stats(self, site: str) -> str:
         return f"{self.prefix}/net/{_site(site)}/stats"
 
@@ -159,6 +165,7 @@ _SUFFIX_SCHEMAS: list[tuple[str, type[Message]]] = [
     ("follower/us", UltrasoundFrame),
     ("anatomy/model", AnatomyModel),
     ("exam/events", ExamEvent),
+    ("exam/result", ExamResult),
     ("estop", EStop),
     ("clock/tick", ClockTick),
 ]
