@@ -33,6 +33,17 @@ def _register_plot(subparsers: argparse._SubParsersAction) -> None:
     )
     fixtures.add_argument("--session", default=None, help="only this session's keys")
     fixtures.set_defaults(run=_run_plot_fixtures)
+    path = kinds.add_parser("path", help="the probe's path over the ribs (front view)")
+    path.add_argument("file", type=Path, help="MCAP recording")
+    path.add_argument("-o", "--output", type=Path, default=None, help="PNG (default FILE.path.png)")
+    path.add_argument("--session", default=None, help="only this session's keys")
+    path.add_argument(
+        "--subject",
+        type=Path,
+        default=None,
+        help="ground-truth folder of the simulated patient: its ribs drawn dotted",
+    )
+    path.set_defaults(run=_run_plot_path)
 
 
 def _run_plot_fixtures(args: argparse.Namespace) -> int:
@@ -52,6 +63,36 @@ def _run_plot_fixtures(args: argparse.Namespace) -> int:
         orientation_active=series.orientation_active,
     )
     print(f"wrote {out} ({len(series.t_s)} samples, {series.t_s[-1]:.1f} s)")
+    return 0
+
+
+def _run_plot_path(args: argparse.Namespace) -> int:
+    from services.exam.probe_path_plot import plot_probe_path
+    from services.recorder.probe_path_series import read_probe_path
+
+    series = read_probe_path(args.file, args.session)
+    true_lines = []
+    if args.subject is not None:
+        import numpy as np
+
+        folder = (
+            args.subject / "ground_truth"
+            if (args.subject / "ground_truth").is_dir()
+            else args.subject
+        )
+        with np.load(folder / "anatomy.npz") as data:
+            true_lines = [data[k] for k in data.files if k.startswith("skin_rib_")]
+    out = args.output or args.file.with_suffix(".path.png")
+    plot_probe_path(
+        series.tcp_position,
+        series.in_contact,
+        out,
+        rib_centre_lines=series.rib_centre_lines,
+        true_rib_centre_lines=true_lines,
+        exam_points=series.exam_points,
+        vf_active=series.vf_active,
+    )
+    print(f"wrote {out} ({len(series.t_s)} poses, {int(series.in_contact.sum())} in contact)")
     return 0
 
 
