@@ -8,10 +8,11 @@ buttons in `read` and commands its motors in `render`; nothing else in the leade
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol, runtime_checkable
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
+Wrench = tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -41,3 +42,14 @@ class LeaderDevice(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class FollowerObserver(Protocol):
+    """Optional: a device that also looks at the follower (the virtual operator does: it
+    presses to a contact force and reads the image). The site calls `observe_state` with each
+    FollowerState it receives and `observe_ultrasound` with each UltrasoundFrame."""
+
+    def observe_state(self, tcp_position: Vec3, tcp_orientation: Quat, wrench: Wrench) -> None: ...
+
+    def observe_ultrasound(self, frame: Any) -> None: ...

@@ -1,0 +1,38 @@
+"""Pressing the probe onto the skin to a contact force, as the operator does it by feel.
+
+The operator's intent moves along the believed inward normal: at the descent speed while
+nothing is felt, then at a speed proportional to the force error (clipped), so the force
+settles on the target and is held there against drift, breathing and sweeps. The press counts
+as held once the force stayed within the tolerance for `settle_s`.
+"""
+
+from __future__ import annotations
+
+from services.leader.operator_profile import OperatorProfile
+
+
+class PressToForce:
+    """`depth_m`: the intent's depth along the inward normal, 0 at the believed skin point."""
+
+    def __init__(self, profile: OperatorProfile, start_depth_m: float) -> None:
+        self.profile = profile
+        self.depth_m = float(start_depth_m)
+        self._within_since: float | None = None
+        self.settled = False
+
+    def step(self, force_n: float, t_s: float, dt: float) -> float:
+        p = self.profile
+        if force_n < p.contact_threshold_n:
+            rate = p.descend_speed_m_s
+        else:
+            rate = p.force_gain_m_s_per_n * (p.target_force_n - force_n)
+            rate = max(-p.max_press_speed_m_s, min(p.max_press_speed_m_s, rate))
+        self.depth_m = min(self.depth_m + rate * dt, p.max_press_depth_m)
+        if abs(force_n - p.target_force_n) <= p.force_tolerance_n:
+            if self._within_since is None:
+                self._within_since = t_s
+            self.settled = t_s - self._within_since >= p.settle_s
+        else:
+            self._within_since = None
+            self.settled = False
+        return self.depth_m
