@@ -24,6 +24,8 @@ from services.ultrasound.scan_geometry import ScanLines
 MAX_STRAIN = 0.5
 NO_WALL_M = 1.0
 """Rest wall thickness used where a line meets neither bone nor pleura."""
+MIN_WALL_M = 1e-4
+"""Floor of the wall thickness (a rib at the skin itself)."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +69,7 @@ def image_lines(
     gap = np.where(coupled, lines.gap_m, 0.0)
     gel = np.clip(gap, 0.0, None)
     rib, pleura = lines.rib_depth_m, lines.pleura_depth_m
-    wall = np.minimum(np.minimum(rib, pleura), NO_WALL_M)
+    wall = np.clip(np.minimum(rib, pleura), MIN_WALL_M, NO_WALL_M)
     scale = np.clip((wall + np.minimum(gap, 0.0)) / wall, 1.0 - MAX_STRAIN, 1.0)
 
     def image_depth(rest: np.ndarray) -> np.ndarray:
