@@ -38,6 +38,23 @@ def speckle_texture(rng: np.random.Generator, rows: int, cols: int) -> np.ndarra
 
 PULSE_HALF_ROWS = 4
 """Rows each side of an interface that its pulse reaches (several of `surface_sigma_m`)."""
+NOISE_FIELDS = 8
+NOISE_SHIFT_ROWS = 64
+"""The noise floor is drawn from a bank of fields and row shifts made once: drawing 32 k
+normal numbers a frame costs more than the rest of the image."""
+
+
+def log_compression_table(echo: EchoModel) -> np.ndarray:
+    """Grey level (u1) of every float32 amplitude, indexed by its upper 16 bits (sign,
+    exponent and 7 mantissa bits: steps of 0.07 dB), so log compression is one lookup."""
+    high = np.arange(1 << 16, dtype=np.uint32)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        centre = ((high << 16) | 0x8000).view(np.float32).astype(np.float64)
+        db = 20.0 * np.log10(centre)
+        grey = (db - echo.gain_db + echo.dynamic_range_db) * (255.0 / echo.dynamic_range_db)
+    grey = np.where(np.isfinite(grey) & (centre > 0), grey, 0.0)
+    grey[high >= 0x7F80] = 0.0  # negative, inf, nan
+    return np.clip(grey, 0.0, 255.0).astype(np.uint8)
 
 
 class BModeRenderer:
@@ -49,105 +66,99 @@ class BModeRenderer:
         self.array = array = array or LinearArray()
         self.echo = echo = echo or EchoModel()
         rng = np.random.default_rng(seed)
-        self._noise_rng = np.random.default_rng([seed, 1])
         self.dz = array.sample_m
         self.z = array.depth_axis_m[:, None].astype(np.float32)
         rows = int(np.ceil(array.samples * TEXTURE_MARGIN)) + 2
         self._rows = rows
-        self._speckle = speckle_texture(rng, rows, array.lines).astype(np.float32)
+        speckle = speckle_texture(rng, rows, array.lines).astype(np.float32)
+        self._speckle = speckle
         # Muscle: speckle modulated by fibre-bundle striations that wander a little laterally.
         depth = (np.arange(rows) * self.dz)[:, None]
         wander = 0.0004 * np.sin(np.linspace(0, 2 * np.pi, array.lines) * rng.uniform(0.5, 1.5))
         phase = 2 * np.pi * (depth + wander[None, :]) / echo.striation_m
-        muscle = self._speckle * (0.75 + 0.6 * np.maximum(np.cos(phase), 0.0) ** 6)
-        self._muscle = muscle.astype(np.float32)
-        self._columns = np.arange(array.lines)[None, :]
+        muscle = speckle * (0.75 + 0.6 * np.maximum(np.cos(phase), 0.0) ** 6)
+        self._speckle_flat = speckle.ravel()
+        self._muscle_flat = (echo.muscle * muscle).astype(np.float32).ravel()
+        self._columns = np.arange(array.lines, dtype=np.int32)[None, :]
         att = 10.0 ** (-echo.attenuation_db_per_cm * array.depth_axis_m * 100.0 / 20.0)
         self._attenuation = att[:, None].astype(np.float32)
         self._offsets = np.arange(-PULSE_HALF_ROWS, PULSE_HALF_ROWS + 1)[:, None]
+        noise_rng = np.random.default_rng([seed, 1])
+        shape = (NOISE_FIELDS, array.samples + NOISE_SHIFT_ROWS, array.lines)
+        self._noise = (echo.noise * np.abs(noise_rng.standard_normal(shape))).astype(np.float32)
+        self._noise_rng = noise_rng
+        self._lut = log_compression_table(echo)
         self.frames = 0
 
-    def _add_pulse(
-        self,
-        amplitude: np.ndarray,
-        speckle: np.ndarray,
-        depth_m: np.ndarray,
-        strength: np.ndarray,
-        sigma_m: np.ndarray | float,
-    ) -> None:
-        """Add a bright interface at image depth `depth_m` per line (inf: none) of
-        `strength`: an axial Gaussian pulse, textured by the speckle, on a few rows only."""
-        sigma_m = np.broadcast_to(np.asarray(sigma_m, float), depth_m.shape)
-        cols = np.flatnonzero(np.isfinite(depth_m) & (strength > 0.0))
-        if len(cols) == 0:
-            return
-        centre = depth_m[cols] / self.dz - 0.5  # fractional row
+    def _pulses(
+        self, speckle: np.ndarray, depth_m: np.ndarray, strength: np.ndarray, sigma_m: np.ndarray
+    ) -> np.ndarray:
+        """Bright interfaces, all at once: (P, L) image depths (inf: none), strengths and
+        axial widths, as axial Gaussian pulses textured by the speckle on a few rows each.
+        Returns their sum over the image (flattened)."""
+        samples, n_lines = self.array.samples, self.array.lines
+        which, cols = np.nonzero(np.isfinite(depth_m) & (strength > 0.0))
+        centre = depth_m[which, cols] / self.dz - 0.5  # fractional row
         rows = np.floor(centre).astype(np.int64)[None, :] + self._offsets
-        cols2 = np.broadcast_to(cols[None, :], rows.shape)
-        inside = (rows >= 0) & (rows < amplitude.shape[0])
-        rows, cols2 = rows[inside], cols2[inside]
-        u = (rows - np.broadcast_to(centre[None, :], inside.shape)[inside]) * self.dz
-        u /= np.broadcast_to(sigma_m[cols][None, :], inside.shape)[inside]
-        weight = np.broadcast_to(strength[cols][None, :], inside.shape)[inside] * np.exp(-u * u)
-        texture = 0.6 + 0.4 * np.minimum(speckle[rows, cols2], 2.5)
-        amplitude[rows, cols2] += (weight * texture).astype(np.float32)
+        u = (rows - centre[None, :]) * (self.dz / sigma_m[which, cols][None, :])
+        weight = strength[which, cols][None, :] * np.exp(-u * u)
+        flat = rows * n_lines + cols[None, :]
+        inside = (rows >= 0) & (rows < samples)
+        flat, weight = flat[inside], weight[inside]
+        texture = 0.6 + 0.4 * np.minimum(np.take(speckle, flat), 2.5)
+        return np.bincount(flat, weight * texture, minlength=samples * n_lines)
 
     def render(self, lines: ImagedLines) -> np.ndarray:
         array, echo = self.array, self.echo
         self.frames += 1
         if not lines.coupled.any():
             return np.zeros((array.samples, array.lines), np.uint8)
-        z = self.z
-        # Rest depth below the skin of each pixel: compressed within the wall, then not.
-        scale = lines.scale.astype(np.float32)[None, :]
-        wall = lines.wall_rest_m.astype(np.float32)[None, :]
-        below_skin = z - lines.gel_m.astype(np.float32)[None, :]
-        rest = np.where(
-            below_skin < wall * scale, below_skin / scale, below_skin - wall * (scale - 1.0)
+        f32 = np.float32
+        scale = lines.scale.astype(f32)[None, :]
+        wall = lines.wall_rest_m.astype(f32)[None, :]
+        below_skin = self.z - lines.gel_m.astype(f32)[None, :]
+        # Rest depth below the skin: compressed within the wall, shifted below it.
+        rest = np.minimum(below_skin / scale, below_skin + wall * (1 - scale))
+        row = np.clip(rest * f32(1.0 / self.dz), 0, self._rows - 1).astype(np.int32)
+        flat = row * np.int32(array.lines) + self._columns
+        speckle = np.take(self._speckle_flat, flat)
+        muscle = np.take(self._muscle_flat, flat)
+        fat_end = np.minimum(echo.fat_fraction * wall, f32(0.012))
+        superficial = speckle * (
+            f32(echo.fat) + f32(echo.dermis - echo.fat) * (rest < echo.dermis_m)
         )
-        row = np.clip((rest * (1.0 / self.dz)).astype(np.int32), 0, self._rows - 1)
-        speckle = self._speckle[row, self._columns]
-        fat_end = np.minimum(echo.fat_fraction * wall, 0.012)
-        tissue = np.where(
-            rest < fat_end,
-            np.where(rest < echo.dermis_m, np.float32(echo.dermis), np.float32(echo.fat)) * speckle,
-            echo.muscle * self._muscle[row, self._columns],
-        )
+        tissue = muscle + (superficial - muscle) * (rest < fat_end)
+        amplitude = tissue * ((rest >= 0) & (rest < wall))
+        # Below the pleura (where it is the first thing met): aerated lung.
         lung = (lines.pleura_echo > 0.0)[None, :] & (rest >= wall)
-        amplitude = np.where(
-            (rest >= 0.0) & (rest < wall),
-            tissue,
-            np.where(lung, np.float32(echo.lung_haze) * speckle, np.float32(0.0)),
-        )
+        amplitude += f32(echo.lung_haze) * speckle * lung
         # Bright interfaces: fascia, bone surface, pleura and its A-line repeats.
-        fascia = (
-            lines.gel_m + np.minimum(echo.fat_fraction * lines.wall_rest_m, 0.012) * lines.scale
-        )
-        ones = np.ones(array.lines)
         sigma = echo.surface_sigma_m
-        self._add_pulse(amplitude, speckle, fascia, echo.fascia * ones, sigma * lines.scale)
+        depths = [
+            lines.gel_m + np.minimum(echo.fat_fraction * lines.wall_rest_m, 0.012) * lines.scale
+        ]
+        strengths = [np.full(array.lines, echo.fascia)]
+        sigmas = [sigma * lines.scale]
         has_rib = np.isfinite(lines.rib_m) & (lines.rib_m <= lines.pleura_m)
-        self._add_pulse(
-            amplitude,
-            speckle,
-            np.where(has_rib, lines.rib_m, np.inf),
-            echo.bone_surface * ones,
-            sigma,
-        )
+        depths.append(np.where(has_rib, lines.rib_m, np.inf))
+        strengths.append(np.full(array.lines, echo.bone_surface))
+        sigmas.append(np.full(array.lines, sigma))
         echo_strength = lines.pleura_echo
         if echo_strength.any():
             pleura = np.where(echo_strength > 0.0, lines.pleura_m, np.inf)
             strength = echo.pleura * echo_strength
-            self._add_pulse(amplitude, speckle, pleura, strength, sigma)
-            for k in range(2, echo.a_lines + 2):
+            for k in range(1, echo.a_lines + 2):
                 repeat = strength * (echo.a_line_ratio * echo_strength) ** (k - 1)
                 if repeat.max() < 1e-3:
                     break
-                self._add_pulse(amplitude, speckle, k * pleura, repeat, sigma)
+                depths.append(k * pleura)
+                strengths.append(repeat)
+                sigmas.append(np.full(array.lines, sigma))
+        bright = self._pulses(speckle, np.array(depths), np.array(strengths), np.array(sigmas))
+        amplitude += bright.reshape(amplitude.shape).astype(f32)
         amplitude *= self._attenuation
-        noise = self._noise_rng.standard_normal((array.samples, array.lines), np.float32)
-        amplitude += echo.noise * np.abs(noise)
-        amplitude[:, ~lines.coupled] = 0.0
-        db = 20.0 * np.log10(amplitude + np.float32(1e-9))
-        grey = (db - (echo.gain_db - echo.dynamic_range_db)) * (255.0 / echo.dynamic_range_db)
-        return np.clip(grey, 0.0, 255.0).astype(np.uint8)
+        field = self._noise_rng.integers(NOISE_FIELDS)
+        shift = self._noise_rng.integers(NOISE_SHIFT_ROWS)
+        amplitude += self._noise[field, shift : shift + array.samples]
+        amplitude *= lines.coupled[None, :]
+        return np.take(self._lut, amplitude.view(np.uint32) >> 16)

@@ -46,10 +46,13 @@ def pleura_seen(lines: ImagedLines, depth_m: float, rule: ValidityRule) -> np.nd
 
 def pleura_tilt(lateral_m: np.ndarray, depth_m: np.ndarray) -> float:
     """Angle (rad) of the least-squares line depth(lateral); 0 with fewer than 2 points."""
-    if len(lateral_m) < 2 or np.ptp(lateral_m) <= 0:
+    if len(lateral_m) < 2:
         return 0.0
-    slope = np.polyfit(lateral_m, depth_m, 1)[0]
-    return float(math.atan(slope))
+    x = lateral_m - lateral_m.mean()
+    sxx = float(x @ x)
+    if sxx <= 0.0:
+        return 0.0
+    return math.atan(float(x @ (depth_m - depth_m.mean())) / sxx)
 
 
 def assess_frame(
