@@ -10,11 +10,14 @@ The core owns no clock: the site passes its clock's time (wall or lockstep).
 from __future__ import annotations
 
 import logging
+import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import zenoh
 
 from schemas import EStop, FollowerState, LeaderCommand, VFStatus, VFSwitch
 from services.follower.follower_core import FollowerCore, FollowerCoreConfig, identity_filter
@@ -123,6 +126,10 @@ class FollowerSite:
             site.subscribe(site.keys.vf_switch, VFSwitch, self._on_vf_switch)
             # Raw bytes: the worker process decodes and validates the model, not this one.
             site.session.declare_subscriber(site.keys.anatomy_model, self._on_model_sample)
+            # An anatomy site that (re)appears may hold a model published before we met it.
+            site.session.liveliness().declare_subscriber(
+                site.keys.alive("anatomy"), self._on_anatomy_alive
+            )
             fixtures.start_worker()
         self.last_result: Any = None
         self.failures = 0
@@ -149,6 +156,19 @@ class FollowerSite:
     def _on_model_sample(self, sample: Any) -> None:
         if self.fixtures.load_payload(sample.payload.to_bytes()) is not None:
             log.info("new anatomy model: building its fixtures")
+
+    def _on_anatomy_alive(self, sample: Any) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:  # never query inside a callback: a thread
+            threading.Thread(target=self.fetch_model_soon, name="fetch-model", daemon=True).start()
+
+    def fetch_model_soon(self, attempts: int = 4) -> bool:
+        """Ask for the model a little after the anatomy site appeared, and again while its
+        queryable is not reachable yet."""
+        for attempt in range(attempts):
+            time.sleep(0.3 if attempt == 0 else 1.0)
+            if self.fetch_model():
+                return True
+        return False
 
     def fetch_model(self, timeout_s: float = 3.0) -> bool:
         """Late joiner: ask the anatomy site for the session's current model."""

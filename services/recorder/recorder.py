@@ -35,6 +35,10 @@ METADATA_KEYS = ("pleura/*/settings/*", "pleura/*/net/*/settings", "pleura/*/ana
 """Keys always followed for the metadata, recorded as messages only if `keys` covers them."""
 
 _BATCH = 2000
+QUERY_DELAY_NS = 300_000_000
+QUERY_RETRY_NS = 1_000_000_000
+QUERY_ATTEMPTS = 4
+"""Late-joiner queries: first 0.3 s after a site appears, then each second while unanswered."""
 
 
 @dataclass
@@ -77,7 +81,10 @@ class Recorder:
         self.session: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._control: collections.deque[tuple[str, str, bool]] = collections.deque()
-        self._to_query: collections.deque[str] = collections.deque()
+        self._to_query: collections.deque[tuple[str, int, int]] = collections.deque()
+        """(alive key, not before monotonic ns, attempts left) of sites to ask."""
+        self._answered: set[str] = set()
+        self._written_keys: set[str] = set()
         self._side: collections.deque[RawSample] = collections.deque()
         self._closing = threading.Event()
         self._writer: threading.Thread | None = None
@@ -168,16 +175,23 @@ class Recorder:
         alive = sample.kind == zenoh.SampleKind.PUT
         self._control.append(("alive", key, alive))
         if alive:
-            self._to_query.append(key)
+            # A site's queryables reach us a little after its token: ask a bit later, and
+            # again while nobody answered.
+            self._to_query.append((key, time.monotonic_ns() + QUERY_DELAY_NS, QUERY_ATTEMPTS))
 
     # -- main thread: ask late-joiner queryables -----------------------------------------
     def poll(self) -> None:
         """Ask each newly seen site for its settings and network rules, and the session for
         its anatomy model (from the main thread: a Zenoh callback must not query)."""
+        now = time.monotonic_ns()
+        later = []
         while self._to_query:
-            alive_key = self._to_query.popleft()
+            alive_key, not_before, attempts = self._to_query.popleft()
             parts = alive_key.split("/")
             if len(parts) != 4 or self.session is None:
+                continue
+            if now < not_before:
+                later.append((alive_key, not_before, attempts))
                 continue
             keys = SessionKeys(parts[1])
             site = parts[3]
@@ -186,27 +200,43 @@ class Recorder:
                 (keys.net_settings_latest(site), keys.net_settings(site)),
                 (keys.anatomy_latest, keys.anatomy_model),
             ]
-            for query_key, as_key in asks:  # again at every (re)appearance of a site
+            if attempts == QUERY_ATTEMPTS:  # a (re)appearance: ask everything again
+                self._answered.difference_update(q for q, _ in asks)
+            pending = [(q, k) for q, k in asks if q not in self._answered]
+            for query_key, as_key in pending:
                 try:
                     self.session.get(
                         query_key,
-                        self._reply_handler(as_key),
+                        self._reply_handler(query_key, as_key),
                         timeout=self.options.query_timeout_s,
                     )
                 except zenoh.ZError as exc:
                     log.warning("query %s failed: %s", query_key, exc)
+            if pending and attempts > 1:
+                later.append((alive_key, now + QUERY_RETRY_NS, attempts - 1))
+        self._to_query.extend(later)
 
-    def _reply_handler(self, as_key: str):
+    def _records(self, key: str) -> bool:
+        """`key` is among the keys this recording was asked to hold."""
+        return any(zenoh.KeyExpr(k).includes(zenoh.KeyExpr(key)) for k in self.options.keys)
+
+    def _reply_handler(self, query_key: str, as_key: str):
         def on_reply(reply: zenoh.Reply) -> None:
             sample = reply.ok
             if sample is not None:
+                if query_key in self._answered:
+                    return  # a retry's duplicate
+                self._answered.add(query_key)
+                # What was published before we joined is recorded as a message on its key
+                # (a replay then republishes it); if the key is already in the file, the
+                # answer only feeds the metadata.
                 self._side.append(
                     RawSample(
                         as_key,
                         str(sample.encoding),
                         sample.payload.to_bytes(),
                         time.monotonic_ns(),
-                        False,
+                        as_key not in self._written_keys and self._records(as_key),
                     )
                 )
 
@@ -246,6 +276,7 @@ class Recorder:
         if item.record:
             sent = fields.get("send_time_ns") if fields is not None else None
             publish_time = sent if isinstance(sent, int) and sent >= 0 else log_time
+            self._written_keys.add(item.key)
             try:
                 sink.write(item.key, item.encoding, item.payload, log_time, publish_time)
             except Exception:  # one unwritable sample must not end the recording
