@@ -14,6 +14,7 @@ import sys
 VERB_MODULES = [
     "services.leader.cli",
     "services.follower.cli",
+    "services.ultrasound.cli",
     "services.anatomy.cli",
     "services.recorder.cli",
     "services.site.cli",

@@ -14,6 +14,7 @@ BENCHES = {
     "follower": "services.bench.follower",
     "vf": "services.bench.vf",
     "fit": "services.bench.fit",
+    "us": "services.bench.us",
 }
 
 

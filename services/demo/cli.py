@@ -1,30 +1,35 @@
-"""`pleura demo`: every site as its own process on loopback, recorded, then inspected.
+"""`pleura demo`: a whole simulated 4-point LUS exam, every site its own process on loopback.
 
-As much of the main job as is built: the embedded default patient is synthesised (ground
-truth + virtual captures, cached under runs/subjects/default); the anatomy site fits it from
-its captures and publishes the model; the follower simulates the iiwa in front of the ground
-truth's skin with the fixtures on the fitted model; the leader (a scripted figure-eight in
-front of the chest) and the recorder run for `--duration` seconds; then the recording is
-inspected and the fixtures figure drawn. The leader's virtual operator, the ultrasound and the
-exam runner come with later issues.
+The embedded default patient is synthesised once (ground truth + virtual captures, under
+runs/subjects/default). The anatomy site fits it from its captures; the follower simulates the
+iiwa against the ground truth's skin with the fixtures of the fitted model; the ultrasound
+site images the ground truth; the leader's virtual operator examines the points while the
+exam runner times them; the recorder writes everything. At the end: a table per point, the
+recording inspected, and the figures (probe path over the ribs, reference vs constrained).
 """
 
 from __future__ import annotations
 
 import argparse
-import signal
-import subprocess
+import json
 import sys
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
 
-from services.site.zenoh_config import free_loopback_port
+from services.demo.stack import SiteProcesses, pleura_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("demo", help="run the main job on loopback and inspect it")
-    parser.add_argument("--duration", type=float, default=5.0, help="seconds of teleoperation")
+    parser = subparsers.add_parser("demo", help="run a simulated exam on loopback, then report")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="stop the exam after this many seconds (default: when every point is done)",
+    )
+    parser.add_argument("--points", default="all", help="all, a count, or names (R2,R4,L2,L4)")
     parser.add_argument("--session", default="demo")
     parser.add_argument("--out", type=Path, default=Path("runs"), help="where runs are written")
     parser.add_argument("--seed", type=int, default=0)
@@ -32,166 +37,219 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--headless", action="store_true", help="no GUI (the only mode so far)")
     parser.add_argument("--vf", choices=["on", "off"], default="on", help="virtual fixtures")
     parser.add_argument(
-        "--no-patient",
-        action="store_true",
-        help="skip the anatomy site (built-in analytic chest, no fixtures model)",
+        "--profile", default="expert", help="virtual operator profile (naive, expert, or JSON)"
     )
     parser.set_defaults(run=run)
 
 
-
-def _wait_for_sites(
-    session: str, hub: str, sites: list[str], procs: dict, timeout_s: float = 120.0
-) -> bool:
-    """Until every site's liveliness token is seen (a site loads its models first)."""
-    from services.site.zenoh_config import TransportOptions, open_session
-
-    options = TransportOptions(connect=[hub], listen=["tcp/127.0.0.1:0"])
-    deadline = time.monotonic() + timeout_s
-    with open_session(options) as zs:
-        while time.monotonic() < deadline:
-            if any(p.poll() is not None for p in procs.values()):
-                return False
-            alive = {
-                str(r.ok.key_expr).rsplit("/", 1)[-1]
-                for r in zs.liveliness().get(f"pleura/{session}/alive/*", timeout=1.0)
-                if r.ok is not None
-            }
-            if set(sites) <= alive:
-                return True
-            time.sleep(0.2)
-    return False
-
-
-def _pleura(*args: str) -> list[str]:
-    return [sys.executable, "-m", "services.cli", *args]
-
-
 def run(args: argparse.Namespace) -> int:
+    from services.exam.points import parse_points
+
+    points = parse_points(args.points)
     run_dir = args.out / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
-    run_dir.mkdir(parents=True, exist_ok=True)
     mcap = run_dir / "demo.mcap"
-    hub = f"tcp/127.0.0.1:{free_loopback_port()}"
+    subject = default_patient(args.out)
+    stack = SiteProcesses(run_dir, args.session)
     common = ["--session", args.session, "--seed", str(args.seed)]
-    peer = ["--connect", hub, "--listen", "tcp/127.0.0.1:0"]
-    follower_args = ["follower", *common, "--listen", hub, "--vf", args.vf]
-    subject_dir = None
-    if not args.no_patient:
-        subject_dir = _default_patient(args.out)
-        follower_args += ["--skin", str(subject_dir)]
+    peer = stack.peer_args
+    follower = ["follower", *common, "--listen", stack.hub, "--vf", args.vf, "--skin", str(subject)]
     if args.delay:
-        follower_args += ["--delay", args.delay]
-    procs: dict[str, subprocess.Popen] = {}
-    logs = {}
-
-    def start(name: str, argv: list[str]) -> None:
-        logs[name] = open(run_dir / f"{name}.log", "w")
-        procs[name] = subprocess.Popen(_pleura(*argv), stdout=logs[name], stderr=subprocess.STDOUT)
-
-    print(f"pleura demo: session {args.session!r} on {hub}, writing {run_dir}/")
-    try:
-        start("follower", follower_args)
-        start("recorder", ["record", *common, *peer, "-o", str(mcap)])
-        needed = ["follower", "recorder"]
-        if subject_dir is not None:
-            fit = ["anatomy", *common, *peer, "--fit-captures", str(subject_dir / "captures")]
-            start("anatomy", [*fit, "--subject", "default"])
-            needed.append("anatomy")
-        if not _wait_for_sites(args.session, hub, needed, procs):
-            raise RuntimeError("a site did not come up; see the logs")
-        if subject_dir is not None:
-            print("  fitting the default patient from its captures ...", flush=True)
-            if not _wait_for_log(run_dir / "anatomy.log", "anatomy: fitted", procs, 300.0):
-                raise RuntimeError("the anatomy fit did not finish; see anatomy.log")
-            print("  " + _last_line(run_dir / "anatomy.log", "anatomy: fitted"), flush=True)
+        follower += ["--delay", args.delay]
+    print(f"pleura demo: session {args.session!r} on {stack.hub}, writing {run_dir}/")
+    result: dict | None = None
+    with stack:
+        stack.start("follower", follower)
+        stack.start("recorder", ["record", *common, *peer, "-o", str(mcap)])
+        fit = ["anatomy", *common, *peer, "--fit-captures", str(subject / "captures")]
+        stack.start("anatomy", [*fit, "--subject", "default"])
+        stack.start("ultrasound", ["us", *common, *peer, "--subject", str(subject)])
+        if not stack.wait_alive(["follower", "recorder", "anatomy", "ultrasound"]):
+            return _failed(stack, "a site did not come up")
+        print("  fitting the default patient from its captures ...", flush=True)
+        fitted = stack.wait_log("anatomy", "anatomy: fitted", 300.0)
+        if fitted is None:
+            return _failed(stack, "the anatomy fit did not finish")
+        print("  " + fitted.strip(), flush=True)
+        if args.vf == "on":
             print("  the follower builds the fixtures of the fitted model ...", flush=True)
-            if args.vf == "on" and not _wait_for_fixtures(args.session, hub, procs, 300.0):
-                raise RuntimeError("the follower did not load the fitted model's fixtures")
-        start("leader", ["leader", *common, *peer, "--duration", str(args.duration)])
-        t0 = time.monotonic()
-        while procs["leader"].poll() is None:
-            elapsed = time.monotonic() - t0
-            print(f"\r  teleoperating: {elapsed:4.1f} / {args.duration:.1f} s", end="", flush=True)
-            time.sleep(0.2)
-        print()
-        time.sleep(0.3)
-    finally:
-        for name in ("follower", "recorder", "leader", "anatomy"):
-            proc = procs.get(name)
-            if proc is not None and proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-        for name, proc in procs.items():
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                print(f"  {name} did not stop on SIGTERM; killed")
-        for log in logs.values():
-            log.close()
-    failed = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -signal.SIGTERM)}
-    for name in [n for n in ("leader", "follower", "recorder", "anatomy") if n in procs]:
-        tail = (run_dir / f"{name}.log").read_text().strip().splitlines()[-2:]
-        for line in tail:
+            model_id = stack.wait_fixtures(300.0)
+            if model_id is None:
+                return _failed(stack, "the follower did not load the fitted model's fixtures")
+            print(f"  fixtures of model {model_id} active on the follower", flush=True)
+        leader = ["leader", *common, *peer, "--device", "virtual-operator"]
+        leader += ["--profile", args.profile, "--subject", str(subject)]
+        leader += ["--exam", "--points", ",".join(points), "--vf", args.vf]
+        if args.duration is not None:
+            leader += ["--duration", str(args.duration)]
+        stack.start("leader", leader)
+        progress = ExamProgress(stack.hub, args.session, len(points))
+        with progress:
+            tty, shown_at, shown = sys.stdout.isatty(), 0.0, ""
+            while stack.procs["leader"].poll() is None and not stack.failed():
+                line = progress.line()
+                if tty:
+                    print("\r  " + line, end="", flush=True)
+                elif time.monotonic() - shown_at > 10.0 or line[:60] != shown[:60]:
+                    print("  " + line, flush=True)  # a log, not a terminal: new lines
+                    shown_at, shown = time.monotonic(), line
+                time.sleep(0.25)
+            print(("\r  " if tty else "  ") + progress.line(), flush=True)
+        result = progress.result
+        time.sleep(0.5)  # the recorder's last samples
+        codes = stack.stop()
+    failed = {n: c for n, c in codes.items() if c not in (0, -15)}
+    for name in ("leader", "follower", "ultrasound", "recorder", "anatomy"):
+        for line in stack.tail(name):
             print(f"  [{name}] {line}")
     if failed:
         print(f"pleura demo: sites failed: {failed}; see the logs in {run_dir}/")
         return 1
+    if result is not None:
+        (run_dir / "exam_result.json").write_text(json.dumps(result, indent=2))
+        print()
+        print(result_table(result))
+    return _report(mcap, run_dir, subject)
+
+
+def _failed(stack: SiteProcesses, what: str) -> int:
+    print(f"pleura demo: {what}; see the logs in {stack.run_dir}/")
+    return 1
+
+
+def _report(mcap: Path, run_dir: Path, subject: Path) -> int:
+    import subprocess
+
     print(f"\npleura inspect {mcap}")
-    inspect = subprocess.run(_pleura("inspect", str(mcap)), check=False)
-    plot = run_dir / "fixtures.png"
-    subprocess.run(_pleura("plot", "fixtures", str(mcap), "-o", str(plot)), check=False)
-    print(f"\nrecording: {mcap}\nfixtures figure: {plot}\nlogs: {run_dir}/*.log")
+    inspect = subprocess.run(pleura_command("inspect", str(mcap)), check=False)
+    path_png, fixtures_png = run_dir / "probe_path.png", run_dir / "fixtures.png"
+    subprocess.run(
+        pleura_command("plot", "path", str(mcap), "-o", str(path_png), "--subject", str(subject)),
+        check=False,
+    )
+    subprocess.run(
+        pleura_command("plot", "fixtures", str(mcap), "-o", str(fixtures_png)), check=False
+    )
+    print(
+        f"\nrecording: {mcap}\nexam result: {run_dir / 'exam_result.json'}\n"
+        f"probe path over the ribs: {path_png}\nreference vs constrained: {fixtures_png}\n"
+        f"logs: {run_dir}/*.log"
+    )
     return inspect.returncode
 
 
-def _default_patient(out: Path) -> Path:
+def result_table(result: dict) -> str:
+    """One row per point: what the README's demo section explains."""
+    header = (
+        f"{'point':<16} {'time to valid':>13} {'failed':>6} {'in contact':>10} "
+        f"{'in shadow':>9} {'VF activations':>14} {'max force':>9}"
+    )
+    rows = [header, "-" * len(header)]
+    for p in result["points"]:
+        ttv = "-" if p["time_to_valid_s"] is None else f"{p['time_to_valid_s']:.1f} s"
+        rows.append(
+            f"{p['name']:<16} {ttv:>13} {'yes' if p['failed'] else 'no':>6} "
+            f"{p['time_in_contact_s']:>8.1f} s {p['time_in_shadow_s']:>7.1f} s "
+            f"{p['vf_activations']:>14d} {p['max_force_n']:>7.1f} N"
+        )
+    rows.append("-" * len(header))
+    vf = "on" if result["vf_enabled"] else "off"
+    rows.append(
+        f"total {result['total_s']:.1f} s (misses count {result['budget_s']:.0f} s + "
+        f"{result['miss_penalty_s']:.0f} s), {result['failures']} failed, VF {vf}"
+        + (", aborted" if result.get("aborted") else "")
+    )
+    return "\n".join(rows)
+
+
+class ExamProgress:
+    """Listens to the exam's events, result and ultrasound frames for the live line."""
+
+    def __init__(self, hub: str, session: str, n_points: int) -> None:
+        from schemas import SessionKeys
+
+        self.hub = hub
+        self.keys = SessionKeys(session)
+        self.n_points = n_points
+        self.result: dict | None = None
+        self._point = "-"
+        self._index = 0
+        self._point_t0 = time.monotonic()
+        self._last_event = "waiting for the leader"
+        self._contact = False
+        self._visible = 0.0
+        self._valid = False
+        self._lock = threading.Lock()
+
+    def __enter__(self) -> ExamProgress:
+        from services.site.zenoh_config import TransportOptions, open_session
+
+        options = TransportOptions(connect=[self.hub], listen=["tcp/127.0.0.1:0"])
+        self._session = open_session(options)
+        zs = self._session.__enter__()
+        self._subs = [
+            zs.declare_subscriber(self.keys.exam_events, self._on_event),
+            zs.declare_subscriber(self.keys.exam_result, self._on_result),
+            zs.declare_subscriber(self.keys.follower_us, self._on_us),
+        ]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+        self._session.__exit__(*exc)
+
+    def _on_event(self, sample) -> None:
+        from schemas import ExamEvent, PayloadError, decode
+
+        try:
+            event = decode(sample.payload.to_bytes(), ExamEvent)
+        except PayloadError:
+            return
+        with self._lock:
+            if event.kind == "exam.point_started":
+                self._point = event.point or "-"
+                self._index = int(event.values.get("index", 0)) + 1
+                self._point_t0 = time.monotonic()
+            if event.kind.startswith(("exam.", "safety.")):
+                self._last_event = event.kind + (f" {event.point}" if event.point else "")
+
+    def _on_result(self, sample) -> None:
+        import ormsgpack
+
+        fields = ormsgpack.unpackb(sample.payload.to_bytes())
+        self.result = {k: v for k, v in fields.items() if not k.startswith("_")}
+
+    def _on_us(self, sample) -> None:
+        import ormsgpack
+
+        fields = ormsgpack.unpackb(sample.payload.to_bytes())
+        self._contact = bool(fields.get("in_contact"))
+        self._visible = float(fields.get("pleura_visible_fraction", 0.0))
+        self._valid = bool(fields.get("valid"))
+
+    def line(self) -> str:
+        with self._lock:
+            elapsed = time.monotonic() - self._point_t0 if self._index else 0.0
+            image = (
+                f"pleura {100 * self._visible:3.0f} % visible{' VALID' if self._valid else ''}"
+                if self._contact
+                else "no contact"
+            )
+            return (
+                f"point {self._index}/{self.n_points} {self._point:<15} {elapsed:5.1f} s | "
+                f"{image:<26} | {self._last_event:<34}"
+            )
+
+
+def default_patient(out: Path) -> Path:
     """The embedded default patient's ground truth and captures (made once, then reused)."""
+    import subprocess
+
     folder = out / "subjects" / "default"
     if not (folder / "captures" / "captures.json").exists():
         print("  synthesising the default patient (first run only) ...", flush=True)
         subprocess.run(
-            _pleura("anatomy", "synth", "--subject", "default", "-o", str(folder)), check=True
+            pleura_command("anatomy", "synth", "--subject", "default", "-o", str(folder)),
+            check=True,
         )
     return folder
-
-
-def _wait_for_fixtures(session: str, hub: str, procs: dict, timeout_s: float) -> bool:
-    """Until the follower's VF status names a model."""
-    import ormsgpack
-
-    from services.site.zenoh_config import TransportOptions, open_session
-
-    seen: list[str] = []
-
-    def on_vf(sample) -> None:
-        model_id = ormsgpack.unpackb(sample.payload.to_bytes()).get("model_id")
-        if model_id:
-            seen.append(model_id)
-
-    options = TransportOptions(connect=[hub], listen=["tcp/127.0.0.1:0"])
-    deadline = time.monotonic() + timeout_s
-    with open_session(options) as zs:
-        zs.declare_subscriber(f"pleura/{session}/follower/vf", on_vf)
-        while time.monotonic() < deadline and not seen:
-            if any(p.poll() is not None for p in procs.values()):
-                return False
-            time.sleep(0.2)
-    if seen:
-        print(f"  fixtures of model {seen[-1]} active on the follower", flush=True)
-    return bool(seen)
-
-
-def _wait_for_log(path: Path, text: str, procs: dict, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors="replace"):
-            return True
-        if any(p.poll() is not None for p in procs.values()):
-            return False
-        time.sleep(0.5)
-    return False
-
-
-def _last_line(path: Path, text: str) -> str:
-    lines = [line for line in path.read_text(errors="replace").splitlines() if text in line]
-    return lines[-1] if lines else ""

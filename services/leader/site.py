@@ -12,8 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from schemas import FollowerState, LeaderCommand
-from services.leader.device import LeaderDevice
+from schemas import FollowerState, LeaderCommand, UltrasoundFrame, VFStatus
+from services.exam.runner import ExamRunner
+from services.leader.device import FollowerObserver, LeaderDevice
+from services.leader.force_rendering import ForceRenderer
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
 from services.site.site import Received, Site
@@ -36,23 +38,45 @@ class RttSamples:
 
 
 class LeaderSite:
+    """The device at 1 kHz: its pose out as LeaderCommand, the rendered wrench back in.
+
+    Optional parts: a ForceRenderer (default: the measured wrench plus the VF cues), a device
+    that also observes the follower (the virtual operator reads the contact force and the
+    ultrasound image) and an ExamRunner (the protocol, stepped from this loop).
+    """
+
     def __init__(
         self,
         site: Site,
         device: LeaderDevice,
         rate_hz: float = 1000.0,
         rt_priority: int | None = None,
+        renderer: ForceRenderer | None = None,
+        exam: ExamRunner | None = None,
+        expected_delay_s: float | None = None,
     ) -> None:
         self.site = site
         self.device = device
         self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock, realtime_priority=rt_priority)
         self.rtt = RttSamples()
+        self.renderer = renderer or ForceRenderer()
+        self.exam = exam
+        self.expected_delay_s = expected_delay_s
+        if expected_delay_s is not None:
+            self.renderer.set_delay(expected_delay_s)
+        self._observer = device if isinstance(device, FollowerObserver) else None
         self._cmd = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
         self._state = site.subscribe(site.keys.follower_state, FollowerState, self._on_state)
+        self._vf = site.subscribe(site.keys.follower_vf, VFStatus, self._on_vf)
+        if self._observer is not None or exam is not None:
+            site.subscribe(site.keys.follower_us, UltrasoundFrame, self._on_ultrasound)
         self._latest_state: Received[FollowerState] | None = None
+        self._latest_vf: VFStatus | None = None
         self._aligned_to: int | None = None
+        self._exam_started = False
         site.extra_statistics = self.loop.link_statistics_fields
 
+    # -- delivery thread: store, never act -------------------------------------------------
     def _on_state(self, received: Received[FollowerState]) -> None:
         if self._aligned_to != received.message.epoch:
             # First state of this follower process: index the device on its TCP.
@@ -60,22 +84,36 @@ class LeaderSite:
             self.device.align(state.tcp_position, state.tcp_orientation)
             self._aligned_to = state.epoch
         self._latest_state = received
+        self.renderer.on_state(received.message, self.site.clock.now_ns())
         self.rtt.add(received.message, received.recv_ns, self.site.epoch)
 
+    def _on_vf(self, received: Received[VFStatus]) -> None:
+        self._latest_vf = received.message
+        self.renderer.on_vf(received.message, self.site.clock.now_ns())
+
+    def _on_ultrasound(self, received: Received[UltrasoundFrame]) -> None:
+        if self._observer is not None:
+            self._observer.observe_ultrasound(received.message)
+        if self.exam is not None:
+            self.exam.observe_ultrasound(received.message)
+
+    # -- the 1 kHz loop ----------------------------------------------------------------------
     def cycle(self, k: int, deadline_ns: int) -> None:
         t = self.site.clock.now_ns()
         echo = self._latest_state
         if echo is None:
             return  # nothing to align on yet: command nothing rather than a jump
-        reading = self.device.read(t)
         s = echo.message
+        if self._observer is not None:
+            self._observer.observe_state(s.tcp_position, s.tcp_orientation, s.wrench)
+        reading = self.device.read(t)
         fields = {
             "echo_epoch": s.epoch,
             "echo_seq": s.seq,
             "echo_send_time_ns": s.send_time_ns,
             "echo_age_ns": time.monotonic_ns() - echo.recv_ns,
         }
-        self.device.render(s.wrench, t)
+        self.device.render(self.renderer.wrench(t), t)
         self._cmd.send(
             position=reading.position,
             orientation=reading.orientation,
@@ -84,10 +122,42 @@ class LeaderSite:
             sim_time_ns=t if self.site.clock.name == "lockstep" else None,
             **fields,
         )
+        if k % 1000 == 999 and self.expected_delay_s is None:
+            self._update_delay()
+        if self.exam is not None:
+            if not self._exam_started:
+                self.exam.start(t)
+                self._exam_started = True
+            self.exam.cycle(t, s, self._latest_vf)
+
+    def _update_delay(self) -> None:
+        """The renderer's one-way delay from the recent round trips (RTT / 2)."""
+        recent = self.rtt.values[-500:]
+        if recent:
+            self.renderer.set_delay(float(np.median(recent)) / 2e6)
 
     def run(self, duration_s: float | None = None) -> None:
         cycles = None if duration_s is None else int(duration_s * 1e9 / self.loop.period_ns)
         self.loop.run(self.cycle, max_cycles=cycles)
+
+    def run_exam(self, timeout_s: float | None = None, linger_s: float = 1.0) -> None:
+        """Until the exam is done (plus `linger_s` for the retract), or `timeout_s`."""
+        assert self.exam is not None, "run_exam needs an ExamRunner"
+        exam, period = self.exam, self.loop.period_ns
+        limit = None if timeout_s is None else int(timeout_s * 1e9 / period)
+        linger = int(linger_s * 1e9 / period)
+        done_at: list[int] = []
+
+        def body(k: int, deadline_ns: int) -> None:
+            self.cycle(k, deadline_ns)
+            if exam.finished and not done_at:
+                done_at.append(k)
+            if (done_at and k - done_at[0] >= linger) or (limit is not None and k >= limit):
+                self.loop.stop()
+
+        self.loop.run(body)
+        if not exam.finished:
+            exam.abort(self.site.clock.now_ns(), "stopped before the exam was done")
 
     def stop(self) -> None:
         self.loop.stop()
