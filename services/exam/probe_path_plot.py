@@ -62,7 +62,12 @@ def plot_probe_path(
         if vf_active is not None and np.any(vf_active):
             active = np.asarray(vf_active, bool)
             ax.scatter(
-                -p[active, 1], p[active, 2], s=2, color="tab:red", zorder=3, label="fixture active"
+                -p[active, 1],
+                p[active, 2],
+                s=2,
+                color="tab:red",
+                zorder=3,
+                label="rib fixture active",
             )
     for name, point in (exam_points or {}).items():
         point = np.asarray(point) * 1000.0

@@ -19,6 +19,7 @@ class ProbePathSeries:
     tcp_position: np.ndarray
     in_contact: np.ndarray
     vf_active: np.ndarray
+    """A rib (position) fixture was active."""
     rib_centre_lines: list[np.ndarray] = field(default_factory=list)
     exam_points: dict[str, np.ndarray] = field(default_factory=dict)
 
@@ -62,7 +63,7 @@ def read_probe_path(path: Path, session: str | None = None, every: int = 10) -> 
         elif topic.endswith("/follower/vf"):
             fields = ormsgpack.unpackb(record.data)
             vf_t.append(record.log_time)
-            vf.append(bool(fields.get("position_active") or fields.get("orientation_active")))
+            vf.append(bool(fields.get("position_active")))  # the rib fixtures, not the cones
         elif topic.endswith("/anatomy/model"):
             model = decode(record.data, AnatomyModel)  # type: ignore[assignment]
     if not t:
