@@ -13,16 +13,20 @@ The presets are set from what is known about people and the task, not tuned to a
   palpation: an intercostal space is 1.5–2.5 cm tall and the mid-clavicular line is estimated
   by eye, so a novice is off by about half a space (12 mm per tangent axis), an expert, who
   counts spaces from landmarks, by about a quarter (6 mm); the skin normal is judged within
-  4–8°, the rib direction within 9–17° (the ribs are not seen). Anatomy view: the model's points
-  are shown and the error is only that of aiming at a displayed point (1.5–3 mm, 2–3°).
+  2–4° per axis (the probe face seating on the skin shows which way it rocks), the rib
+  direction within 9–17° (the ribs are not seen). Anatomy view: the model's points and normals
+  are shown and the error is only that of aiming at a displayed pose (1.5–3 mm, 1–2°).
 - Reaching. Mean hand speeds for careful tool placement 5–8 cm/s, slower for novices; descent
   toward the skin 1–1.5 cm/s from a 4 cm standoff (more than three times the baseline depth
   error, so the approach does not touch the skin).
 - Contact. Lung ultrasound is done with a light to moderate probe force, about 2–8 N; the
   expert presses 5 N, the novice more timidly 4 N, both holding it within about 1 N by feel.
 - Image search. A visual reaction and judgement of about 0.4 s (expert) and 0.8 s (novice)
-  before acting on a bad image; sweeps across the ribs grow to half an intercostal space
-  (expert 10 mm) or more (novice 15 mm); the novice sweeps and rotates more slowly.
+  before acting on a bad image; a partly shadowed line is seen as tilted from 6° (expert) or 9°
+  (novice); sweeps across the ribs grow to half an intercostal space
+  (expert 10 mm) or more (novice 15 mm); turns about the probe's axis reach ±0.4 rad (23°, the
+  ribs at the mid-clavicular line run 20–35° off the transverse plane); the novice sweeps,
+  turns and rocks more slowly.
 """
 
 from __future__ import annotations
@@ -70,8 +74,8 @@ class OperatorProfile:
     tremor_band_hz: tuple[float, float] = (8.0, 12.0)
     drift_std_m: float = 0.001
     drift_time_constant_s: float = 5.0
-    baseline_error: BeliefError = BeliefError(0.006, 0.005, 0.07, 0.15)
-    anatomy_error: BeliefError = BeliefError(0.0015, 0.003, 0.035, 0.05)
+    baseline_error: BeliefError = BeliefError(0.006, 0.005, 0.035, 0.15)
+    anatomy_error: BeliefError = BeliefError(0.0015, 0.003, 0.02, 0.05)
     min_belief_error_m: float = 0.0005
     """No belief is closer to its source than this (never the point exactly)."""
     reach_speed_m_s: float = 0.08
@@ -90,16 +94,21 @@ class OperatorProfile:
     """Deepest the intent goes past the believed skin point."""
     reaction_s: float = 0.4
     visible_fraction_needed: float = 0.8
+    tilt_noticed_rad: float = 0.1
+    """A partly shadowed line tilted by this much is seen as tilted (6°)."""
     sweep_amplitude_min_m: float = 0.002
     sweep_amplitude_max_m: float = 0.010
     sweep_period_s: float = 1.5
     sweep_cycles: int = 3
     """Cycles over which the sweep grows from its least to its largest amplitude."""
+    rotate_amplitude_rad: float = 0.4
+    """How far either way the probe is turned about its axis to align with the space."""
+    rotate_period_s: float = 4.0
     tilt_rate_per_s: float = 1.0
     """Rotation speed per radian of image tilt while correcting it."""
     max_tilt_correction_rad: float = 0.35
-    search_patience_s: float = 10.0
-    """Sweeping this long without a valid image: go back to the best pose seen, start again."""
+    search_patience_s: float = 6.0
+    """Sliding this long without a valid image: back to the best place, turn, slide again."""
     retract_distance_m: float = 0.06
 
     def to_dict(self) -> dict[str, Any]:
@@ -146,8 +155,8 @@ def _naive() -> OperatorProfile:
         ),
         tremor_rms_m=0.0002,
         drift_std_m=0.0025,
-        baseline_error=BeliefError(0.012, 0.008, 0.14, 0.30),
-        anatomy_error=BeliefError(0.003, 0.005, 0.05, 0.09),
+        baseline_error=BeliefError(0.012, 0.008, 0.07, 0.30),
+        anatomy_error=BeliefError(0.003, 0.005, 0.035, 0.09),
         reach_speed_m_s=0.05,
         reach_angular_speed_rad_s=0.4,
         descend_speed_m_s=0.010,
@@ -155,10 +164,12 @@ def _naive() -> OperatorProfile:
         force_gain_m_s_per_n=0.004,
         settle_s=0.8,
         reaction_s=0.8,
+        tilt_noticed_rad=0.15,
         sweep_amplitude_max_m=0.015,
         sweep_period_s=2.5,
+        rotate_period_s=6.0,
         tilt_rate_per_s=0.5,
-        search_patience_s=15.0,
+        search_patience_s=10.0,
     )
 
 

@@ -5,7 +5,8 @@ Per exam point the operator
             believed inward normal, lifting off first if the probe is on the skin;
   descend   presses along the normal until the contact force reaches the profile's target;
   hold      keeps that force and looks at the image: still while it is valid;
-  search    sweeps across the ribs when the image is shadowed, rotates when it is tilted;
+  search    slides across the ribs (and turns the probe about its axis) when the image is
+            shadowed, rocks it level when it is tilted;
   retract   lifts off along the normal and goes `idle`.
 The pose it means (the intent, base frame) goes through the inverse workspace mapping to the
 device, plus slow drift; the hand (a mass-spring-damper, `hand_model`) follows the intent, is
@@ -270,13 +271,14 @@ class VirtualOperator:
         if self._state == "descend" and self._press.settled:
             self._search = ImageSearch(self.profile, self._tilt_sign)
             self._state = "hold"
-        offset, angle = 0.0, 0.0
+        offset, angle, turn = 0.0, 0.0, 0.0
         if self._search is not None:
-            offset, angle = self._search.step(t, dt)
+            offset, angle, turn = self._search.step(t, dt)
             self._tilt_sign = self._search.tilt_sign
             self._state = "hold" if self._search.mode == "hold" else "search"
-        self.intent_position = (
-            point.position + offset * point.across_ribs + depth * point.inward_normal
-        )
-        turn = quat.from_rotvec((0.0, angle, 0.0))  # about the probe's own y
-        self.intent_orientation = quat.as_quat(quat.multiply(point.orientation, turn))
+        # turned about the probe's own z, slid along its (turned) y, rocked about that y
+        turned = quat.multiply(point.orientation, quat.from_rotvec((0.0, 0.0, turn)))
+        across = np.array(quat.rotate(turned, (0.0, 1.0, 0.0)))
+        self.intent_position = point.position + offset * across + depth * point.inward_normal
+        rock = quat.from_rotvec((0.0, angle, 0.0))
+        self.intent_orientation = quat.as_quat(quat.multiply(turned, rock))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from services.leader import quaternions as quat
-from services.leader.force_rendering import ForceRenderer
+from services.leader.force_rendering import ForceRenderer, RenderingParams
 from services.leader.operator_belief import OperatorBelief
 from services.leader.operator_profile import preset
 from services.leader.virtual_operator import VirtualOperator
@@ -188,3 +188,15 @@ def test_commands_and_unknown_points():
     op.read(MS)
     assert op.state == "idle"
     assert isinstance(Trace(), Trace) and math.isfinite(op.contact_force_n)
+
+
+def test_without_attenuation_the_delayed_contact_loop_rings():
+    """Why the renderer attenuates by default: the same loop at 100 ms each way, unattenuated,
+    bounces on the skin instead of holding the force."""
+    op = operator(preset("expert"), seed=4)
+    follower = toy_follower(delay_steps=100)
+    op.align(tuple(follower.tcp_position), tuple(follower.tcp_orientation))
+    op.start_point("p")
+    plain = ForceRenderer(RenderingParams(attenuate_with_delay=False), delay_s=0.1)
+    force = run(op, follower, 12.0, plain).arrays("force")[-4000:]
+    assert force.std() > 2.0 and force.max() > 10.0
