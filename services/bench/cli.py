@@ -15,6 +15,7 @@ BENCHES = {
     "vf": "services.bench.vf",
     "fit": "services.bench.fit",
     "us": "services.bench.us",
+    "teleop": "services.bench.teleop",
 }
 
 
