@@ -249,6 +249,38 @@ class Subscription(Generic[M]):
         self._subscriber.undeclare()
 
 
+class LatestSubscription(Generic[M]):
+    """Only the newest sample of a fast stream, for a consumer much slower than it (the
+    ultrasound's 25 Hz against the follower's 1 kHz state). Zenoh keeps one sample in its
+    ring; nothing runs in Python per sample, and a sample is decoded only when `latest` is
+    asked. It bypasses the injected network model and the per-key counters: use it for a
+    consumer on the sender's own site, never for a control stream."""
+
+    def __init__(self, site: Site, key: str, cls: type[M]) -> None:
+        self.site = site
+        self.key = key
+        self.cls = cls
+        self.invalid = 0
+        self._latest: Received[M] | None = None
+        self._subscriber = site.session.declare_subscriber(key, zenoh.handlers.RingChannel(1))
+
+    def latest(self) -> Received[M] | None:
+        """The newest valid message; its `recv_ns` is when this call first saw it."""
+        sample = self._subscriber.try_recv()
+        if sample is not None:
+            try:
+                message = decode(sample.payload.to_bytes(), self.cls)
+            except PayloadError as exc:
+                self.invalid += 1
+                self.site._log_invalid(self.key, exc, self.invalid)
+            else:
+                self._latest = Received(message, self.key, time.monotonic_ns(), SeqVerdict.IN_ORDER)  # type: ignore[arg-type]
+        return self._latest
+
+    def undeclare(self) -> None:
+        self._subscriber.undeclare()
+
+
 class Site:
     """One pleura site (leader, follower, anatomy, recorder, ...) on one Zenoh session."""
 
@@ -357,6 +389,10 @@ class Site:
         subscription = Subscription(self, key, cls, handler, maxlen)
         self._subscriptions.append(subscription)
         return subscription
+
+    def subscribe_latest(self, key: str, cls: type[M]) -> LatestSubscription[M]:
+        """Newest-sample-only view of a fast stream (see LatestSubscription)."""
+        return LatestSubscription(self, key, cls)
 
     def event(
         self, kind: str, detail: str = "", point: str | None = None, **values: float

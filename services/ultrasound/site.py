@@ -24,7 +24,7 @@ import numpy as np
 from schemas import FollowerState, UltrasoundFrame
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
-from services.site.site import Received, Site
+from services.site.site import Site
 from services.ultrasound.acquisition_hold import AcquisitionHold
 from services.ultrasound.simulator import UltrasoundSimulator
 
@@ -52,8 +52,9 @@ class UltrasoundSite:
         # No GIL switch-interval change: this process has no 1 kHz thread to protect.
         self.loop = FixedRateLoop(loop_ns, site.clock, switch_interval_s=None)
         self.hold = AcquisitionHold(simulator.rule)
-        self._latest: Received[FollowerState] | None = None
-        site.subscribe(site.keys.follower_state, FollowerState, self._on_state)
+        # Newest state only, pulled at the frame rate: 1 kHz of Python callbacks cost this
+        # process as much as rendering did.
+        self._states = site.subscribe_latest(site.keys.follower_state, FollowerState)
         self._frames = site.publisher(site.keys.follower_us, UltrasoundFrame, StreamKind.BULK)
         site.extra_statistics = self.loop.link_statistics_fields
         self.synthesis_ns: list[int] = []
@@ -63,13 +64,10 @@ class UltrasoundSite:
         self.failures = 0
         self.last_frame = None
 
-    def _on_state(self, received: Received[FollowerState]) -> None:
-        self._latest = received  # one reference store: nothing else on the delivery thread
-
     def cycle(self, k: int, deadline_ns: int) -> None:
         if k % self.render_every:
             return
-        received = self._latest
+        received = self._states.latest()
         if received is None:
             return
         if not self.lockstep and time.monotonic_ns() - received.recv_ns > self.state_timeout_ns:
