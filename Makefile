@@ -41,7 +41,7 @@ test: $(STAMP)
 	PLEURA_VALIDATE_SEND=1 $(BIN)/pytest -q
 
 bench: $(STAMP)
-	@for b in wire record latency follower vf fit; do \
+	@for b in wire record latency follower vf fit us teleop; do \
 		echo "== pleura bench $$b"; $(BIN)/pleura bench $$b || exit 1; \
 	done
 
