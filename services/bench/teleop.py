@@ -48,19 +48,22 @@ def fitted_model(subject: Path) -> Path:
             ),
             check=True,
             stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
         )
     return model
 
 
-def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> float:
-    total = 0.0
-    for proc in procs.values():
+def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:
+    """CPU seconds so far of each site process (with its worker children)."""
+    out = {}
+    for name, proc in procs.items():
         try:
-            times = psutil.Process(proc.pid).cpu_times()
+            parent = psutil.Process(proc.pid)
+            total = sum(sum(p.cpu_times()[:2]) for p in [parent, *parent.children(recursive=True)])
         except psutil.NoSuchProcess:
             continue
-        total += times.user + times.system + times.children_user + times.children_system
-    return total
+        out[name] = total
+    return out
 
 
 def loop_windows(mcap: Path, session: str) -> dict[str, tuple[int, float]]:
@@ -122,8 +125,9 @@ def run(seconds: float = 60.0, out: Path | None = None) -> dict:
         stack.start("leader", leader)
         time.sleep(1.0)  # the leader's start-up (model query, loop start) is not measured
         cpu0, t0 = _cpu_seconds(stack.procs), time.monotonic()
-        stack.wait_exit("leader", seconds + 60.0)
+        stack.wait_exit("leader", seconds - 2.0)  # measure while every site still runs
         cpu1, t1 = _cpu_seconds(stack.procs), time.monotonic()
+        stack.wait_exit("leader", 60.0)
         time.sleep(0.3)
         stack.stop()
     leader_log = stack.log_path("leader").read_text(errors="replace")
@@ -136,8 +140,10 @@ def run(seconds: float = 60.0, out: Path | None = None) -> dict:
         "rtt_us_p99": float(lm.group(4)),
         "leader_miss_pct": windows["leader"][1],
         "follower_miss_pct": windows["follower"][1],
-        "cpu_pct": 100.0 * (cpu1 - cpu0) / (t1 - t0),
+        "cpu_pct": 100.0 * (sum(cpu1.values()) - sum(cpu0.values())) / (t1 - t0),
     }
+    per_site = {n: 100.0 * (cpu1[n] - cpu0.get(n, 0.0)) / (t1 - t0) for n in cpu1 if n in cpu0}
+    print("  CPU % of one core: " + ", ".join(f"{n} {v:.0f}" for n, v in per_site.items()))
     print(
         f"  window {t1 - t0:.1f} s: leader {windows['leader'][0]} cycles, follower "
         f"{windows['follower'][0]} cycles (misses from their 1 Hz statistics in that window)"
