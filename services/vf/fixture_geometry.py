@@ -118,8 +118,12 @@ class FixtureGeometry:
         what lets a 1 kHz loop's process take a new model without a stall."""
         directory = Path(directory)
         mode = "r" if mmap else None
+        # np.asarray: a plain ndarray view of the mapping; indexing a np.memmap builds a
+        # memmap object each time, a measured few per cent of a follower cycle.
         return cls._from_arrays(
-            lambda key: np.load(directory / f"{key}.npy", mmap_mode=mode, allow_pickle=False)
+            lambda key: np.asarray(
+                np.load(directory / f"{key}.npy", mmap_mode=mode, allow_pickle=False)
+            )
         )
 
     def _arrays(self) -> dict[str, np.ndarray]:
