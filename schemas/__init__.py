@@ -6,6 +6,7 @@ The only thing the services share on the wire. Import from here:
 
 from schemas.anatomy_model import AnatomyModel, ExamPoint, RibTube
 from schemas.base import Message, StreamMessage, registry, schema_class
+from schemas.camera_frame import CameraFrame
 from schemas.clock_tick import ClockAck, ClockTick
 from schemas.codec import decode, encode, peek_schema, to_dict
 from schemas.encoding import encoding_for, parse_encoding
@@ -26,6 +27,7 @@ from schemas.exam_event import ExamEvent
 from schemas.exam_result import ExamResult, PointResult
 from schemas.fit_request import Capture, FitProgress, FitReply, FitRequest
 from schemas.follower_state import FollowerState
+from schemas.gui_input import GuiInput
 from schemas.keys import FIT, SessionKeys, expected_schema, remap_session, session_of
 from schemas.leader_command import LeaderCommand
 from schemas.link_statistics import (
@@ -43,6 +45,7 @@ from schemas.vf_switch import VFSwitch
 __all__ = [
     "FIT",
     "AnatomyModel",
+    "CameraFrame",
     "Capture",
     "ClockAck",
     "ClockTick",
@@ -55,6 +58,7 @@ __all__ = [
     "FitRequest",
     "FollowerState",
     "GilbertElliott",
+    "GuiInput",
     "LatencyRule",
     "LeaderCommand",
     "LinkStatistics",

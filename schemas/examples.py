@@ -153,5 +153,17 @@ def examples() -> dict[str, s.Message]:
         "pleura.VFSwitch": s.VFSwitch(**HEADER, enabled=False, source="cli"),
         "pleura.EStop": s.EStop(**HEADER, engaged=True, source="cli", reason="test"),
         "pleura.ClockTick": s.ClockTick(**HEADER, sim_time_ns=1_000_000, period_ns=1_000_000),
+        "pleura.CameraFrame": s.CameraFrame(
+            **HEADER,
+            camera="tripod0",
+            width=320,
+            height=240,
+            data=np.frombuffer(b"\xff\xd8\xff\xe0 not a real jpeg \xff\xd9", np.uint8),
+            position=(-0.4, 1.1, 0.55),
+            orientation=(1.0, 0.0, 0.0, 0.0),
+            intrinsics=[290.0, 0, 160.0, 0, 290.0, 120.0, 0, 0, 1],
+            state_seq=41,
+        ),
+        "pleura.GuiInput": s.GuiInput(**HEADER, **POSE, clutch=True),
         "pleura.ClockAck": s.ClockAck(**HEADER, site="leader", sim_time_ns=1_000_000),
     }

@@ -7,12 +7,14 @@ from dataclasses import dataclass
 
 from schemas.anatomy_model import AnatomyModel
 from schemas.base import Message
+from schemas.camera_frame import CameraFrame
 from schemas.clock_tick import ClockAck, ClockTick
 from schemas.estop import EStop
 from schemas.exam_event import ExamEvent
 from schemas.exam_result import ExamResult
 from schemas.fit_request import FitProgress
 from schemas.follower_state import FollowerState
+from schemas.gui_input import GuiInput
 from schemas.leader_command import LeaderCommand
 from schemas.link_statistics import LinkStatistics, NetworkSettings
 from schemas.site_settings import SiteSettings
@@ -63,6 +65,11 @@ class SessionKeys:
     @property
     def leader_cmd(self) -> str:
         return f"{self.prefix}/leader/cmd"
+
+    @property
+    def leader_gui_input(self) -> str:
+        """The browser GUI's gizmo pose and clutch (GuiInput), read by the browser device."""
+        return f"{self.prefix}/leader/gui_input"
 
     @property
     def follower_state(self) -> str:
@@ -159,6 +166,7 @@ def remap_session(key: str, new_session: str) -> str:
 
 _SUFFIX_SCHEMAS: list[tuple[str, type[Message]]] = [
     ("leader/cmd", LeaderCommand),
+    ("leader/gui_input", GuiInput),
     ("follower/state", FollowerState),
     ("follower/vf", VFStatus),
     ("follower/vf_switch", VFSwitch),
@@ -184,6 +192,8 @@ def expected_schema(key: str) -> type[Message] | None:
         return {"stats": LinkStatistics, "settings": NetworkSettings}.get(parts[2])
     if parts[0] == "settings" and len(parts) == 2:
         return SiteSettings
+    if parts[:2] == ["follower", "camera"] and len(parts) == 3:
+        return CameraFrame
     if parts[:2] == ["clock", "ack"]:
         return ClockAck
     if parts[:2] == ["anatomy", "progress"]:
