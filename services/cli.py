@@ -19,6 +19,8 @@ VERB_MODULES = [
     "services.recorder.cli",
     "services.site.cli",
     "services.router.cli",
+    "services.cameras.cli",
+    "services.gui.cli",
     "services.demo.cli",
     "services.bench.cli",
 ]

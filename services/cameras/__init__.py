@@ -1,0 +1,1 @@
+"""The follower site's fixed camera views: the paper's baseline operator sees two of them."""
