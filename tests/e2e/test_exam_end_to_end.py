@@ -85,6 +85,8 @@ def test_the_operator_reaches_a_valid_acquisition_with_bounded_force(demo_run: P
     for kind in ("exam.started", "exam.point_started", "exam.valid_acquisition", "exam.finished"):
         assert kind in events
     assert "us.valid_acquisition" in events
+    for figure in ("probe_path.png", "fixtures.png"):  # the demo's figures were drawn
+        assert (demo_run / figure).stat().st_size > 10_000
 
 
 @pytest.mark.timeout(1200)
