@@ -1,0 +1,137 @@
+"""One trial: the whole stack on the lockstep clock, as processes on a loopback hub.
+
+The follower drives the clock and waits for the leader and the ultrasound each tick. The
+order of start-up keeps the first simulated tick from arriving before every participant's
+loop runs (see `start_participants`); the fixtures of the served model are built before the
+first tick, so both conditions start from the same simulated instant.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import psutil
+
+from services.demo.stack import SiteProcesses
+
+_RESULT = re.compile(r"^exam result: (\{.*\})\s*$", re.M)
+_CYCLES = re.compile(r"leader: (\d+) cycles")
+
+
+@dataclass
+class TrialRun:
+    result: dict | None
+    sim_s: float
+    wall_s: float
+    error: str | None = None
+
+    @property
+    def speedup(self) -> float | None:
+        return self.sim_s / self.wall_s if self.wall_s > 0 and self.sim_s > 0 else None
+
+
+def wait_idle(pid: int, timeout_s: float, cpu_pct: float = 5.0, window_s: float = 1.0) -> bool:
+    """Until process `pid` uses less than `cpu_pct` % of a core over `window_s` (a lockstep
+    participant blocked in its first wait for a tick)."""
+    deadline = time.monotonic() + timeout_s
+    proc = psutil.Process(pid)
+    proc.cpu_percent(None)
+    while time.monotonic() < deadline:
+        time.sleep(window_s)
+        try:
+            if proc.cpu_percent(None) < cpu_pct:
+                return True
+        except psutil.NoSuchProcess:
+            return False
+    return False
+
+
+def run_trial(
+    run_dir: Path,
+    session: str,
+    *,
+    subject: Path,
+    model: Path,
+    vf: str,
+    profile: str,
+    seed: int,
+    points: tuple[str, ...],
+    delay: str | None = None,
+    budget_s: float = 120.0,
+    record: bool = True,
+    extra_sites: dict[str, list[str]] | None = None,
+) -> TrialRun:
+    """Run one lockstep exam and return its ExamResult (as a dict), simulated and wall
+    seconds of the exam. Logs and the MCAP go to `run_dir`."""
+    stack = SiteProcesses(run_dir, session)
+    lock = ["--session", session, "--seed", str(seed), "--clock", "lockstep"]
+    peer = stack.peer_args
+    follower = ["-v", "follower", *lock, "--listen", stack.hub, "--skin", str(subject)]
+    follower += ["--vf", vf, "--lockstep-participants", "leader,ultrasound"]
+    if delay:
+        follower += ["--delay", delay]
+    leader = ["leader", *lock, *peer, "--device", "virtual-operator", "--profile", profile]
+    leader += ["--subject", str(subject), "--exam", "--points", ",".join(points), "--vf", vf]
+    leader += ["--budget", str(budget_s)]
+    error, wall_s = None, 0.0
+    with stack:
+        stack.start("follower", follower)
+        stack.start("anatomy", ["anatomy", "--session", session, *peer, "--model", str(model)])
+        sites = ["follower", "anatomy"]
+        if record:
+            mcap = str(run_dir / "trial.mcap")
+            stack.start("recorder", ["record", "--session", session, *peer, "-o", mcap])
+            sites.append("recorder")
+        for name, argv in (extra_sites or {}).items():
+            stack.start(name, argv)
+        if not stack.wait_alive(sites, 180.0):
+            error = "a site did not come up"
+        elif stack.wait_log("follower", "fixtures of model", 300.0) is None:
+            error = "the follower did not build the served model's fixtures"
+        else:
+            error = start_participants(stack, leader, lock, peer, subject)
+        if error is None:
+            t0 = time.monotonic()
+            limit = 600.0 + 8.0 * budget_s * len(points)  # 1/8 real time at worst
+            code = stack.wait_exit("leader", limit)
+            wall_s = time.monotonic() - t0
+            if code is None:
+                error = f"the exam did not end within {limit:.0f} s"
+            elif code != 0:
+                error = f"the leader exited with {code}"
+        time.sleep(0.3)  # the recorder's last samples
+        stack.stop()
+    path = stack.log_path("leader")
+    log = path.read_text(errors="replace") if path.exists() else ""
+    found = _RESULT.search(log)
+    cycles = _CYCLES.search(log)
+    result = json.loads(found.group(1)) if found else None
+    if result is None and error is None:
+        error = "no exam result in the leader's log"
+    sim_s = int(cycles.group(1)) / 1000.0 if cycles else 0.0
+    if result is not None:
+        (run_dir / "exam_result.json").write_text(json.dumps(result, indent=2))
+    return TrialRun(result=result, sim_s=sim_s, wall_s=wall_s, error=error)
+
+
+def start_participants(
+    stack: SiteProcesses, leader: list[str], lock: list[str], peer: list[str], subject: Path
+) -> str | None:
+    """The leader first, then the ultrasound once the leader is blocked in its loop.
+
+    A lockstep participant says "ready" as soon as its clock is attached, before it has
+    built its device and exam; the driver's first tick may then land before the participant's
+    loop picks its first deadline, and the loop waits one tick too far (a deadlock). The
+    follower ticks only once every participant is ready, so starting the slow one (the
+    leader) first and the ultrasound (quick to its loop) last closes that window."""
+    stack.start("leader", leader)
+    if not stack.wait_alive(["leader"], 120.0):
+        return "the leader did not come up"
+    if not wait_idle(stack.procs["leader"].pid, 120.0):
+        return "the leader did not reach its loop"
+    stack.start("ultrasound", ["us", *lock, *peer, "--subject", str(subject)])
+    return None
