@@ -23,6 +23,7 @@ VERB_MODULES = [
     "services.gui.cli",
     "services.demo.cli",
     "services.bench.cli",
+    "services.study.cli",
 ]
 
 

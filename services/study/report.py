@@ -1,0 +1,67 @@
+"""`pleura report RESULTS_DIR`: tables, statistics and figures from a study's saved results.
+
+Reads `study.json`, `trials.json` and `results.csv`; writes `stats.json`, `report.md` and
+`figures/`. The probe-path and reference-vs-constrained figures are drawn from the first
+pair's MCAPs (`pleura plot path|fixtures`), so nothing is simulated again.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+from services.demo.stack import pleura_command
+from services.study.figures import plot_durations, plot_mechanisms
+from services.study.report_text import report_markdown
+from services.study.results_table import from_csv
+from services.study.study_statistics import study_statistics
+
+
+def regenerate(results: Path, trial_figures: bool = True) -> dict:
+    results = Path(results)
+    study = json.loads((results / "study.json").read_text())
+    trials = json.loads((results / "trials.json").read_text())
+    rows = from_csv((results / "results.csv").read_text())
+    stats = study_statistics(rows)
+    (results / "stats.json").write_text(json.dumps(stats, indent=2))
+    figures = results / "figures"
+    figures.mkdir(exist_ok=True)
+    drawn = []
+    for profile in sorted({r["profile"] for r in rows}):
+        drawn.append(plot_durations(rows, figures / f"durations_{profile}.png", profile))
+        drawn.append(plot_mechanisms(rows, figures / f"mechanisms_{profile}.png", profile))
+    if trial_figures:
+        drawn += _trial_figures(results, trials, figures)
+    text = report_markdown(study["design"], stats, rows, study.get("timing", {}))
+    text += "\n## Figures\n\n" + "\n".join(
+        f"- `{p.relative_to(results)}`" for p in drawn if p.exists()
+    )
+    (results / "report.md").write_text(text + "\n")
+    return stats
+
+
+def _trial_figures(results: Path, trials: list[dict], figures: Path) -> list[Path]:
+    """Probe path over the ribs and reference vs constrained, for each condition of the
+    first pair that has recordings."""
+    done = [t for t in trials if t.get("status") == "ok"]
+    if not done:
+        return []
+    first = done[0]["trial"]["pair_id"]
+    out = []
+    for t in (t for t in done if t["trial"]["pair_id"] == first):
+        mcap = results / t["run_dir"] / "trial.mcap"
+        if not mcap.exists():
+            continue
+        name = t["trial"]["trial_id"]
+        path_png, fixtures_png = figures / f"path_{name}.png", figures / f"fixtures_{name}.png"
+        plot = ["plot", "path", str(mcap), "-o", str(path_png)]
+        if t.get("subject"):
+            plot += ["--subject", t["subject"]]
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "check": False}
+        subprocess.run(pleura_command(*plot), **quiet)
+        subprocess.run(
+            pleura_command("plot", "fixtures", str(mcap), "-o", str(fixtures_png)), **quiet
+        )
+        out += [path_png, fixtures_png]
+    return out

@@ -1,0 +1,89 @@
+"""report.md from the study's statistics and results. Pure: dicts in, Markdown out."""
+
+from __future__ import annotations
+
+from services.study.results_table import trial_totals
+
+
+def _f(x, fmt: str = ".1f") -> str:
+    return "–" if x is None else format(x, fmt)
+
+
+def _ci(ci, fmt: str = ".1f") -> str:
+    return "–" if not ci else f"[{format(ci[0], fmt)}, {format(ci[1], fmt)}]"
+
+
+def comparison_line(name: str, c: dict, unit: str = "s") -> str:
+    return (
+        f"| {name} | {c['n']} | {_f(c['mean_a'])} ± {_f(c['sd_a'])} | "
+        f"{_f(c['mean_b'])} ± {_f(c['sd_b'])} | {_f(c['mean_diff'])} {_ci(c['mean_diff_ci'])} | "
+        f"{_f(c['t'], '.2f')} | {_f(c['p'], '.3g')} | {_f(c['shapiro_w'], '.3f')} "
+        f"({_f(c['shapiro_p'], '.3g')}) | {_f(c['d_z'], '.2f')} {_ci(c['d_z_ci'], '.2f')} |"
+    )
+
+
+HEADER = (
+    "| measure | pairs | baseline mean ± sd | VF mean ± sd | VF − baseline [95 % CI] | t | p "
+    "| Shapiro–Wilk W (p) | d_z [95 % CI] |\n|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def trials_table(rows: list[dict]) -> str:
+    lines = [
+        "| trial | patient | profile | seed | condition | total (s) | failed points "
+        "| rib contacts | in shadow (s) | max force (N) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for t in sorted(trial_totals(rows).values(), key=lambda t: t["trial_id"]):
+        lines.append(
+            f"| {t['trial_id']} | {t['patient']} | {t['profile']} | {t['seed']} | "
+            f"{t['condition']} | {t['total_s']:.1f} | {t['failures']}/{t['points']} | "
+            f"{t['rib_contacts']} | {t['time_in_shadow_s']:.1f} | {t['max_force_n']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def report_markdown(design: dict, stats: dict, rows: list[dict], timing: dict) -> str:
+    parts = [
+        "# pleura study",
+        "",
+        f"Design: patients {', '.join(design['patients'])}; conditions "
+        f"{', '.join(design['conditions'])}; profiles {', '.join(design['profiles'])}; "
+        f"seeds {', '.join(map(str, design['seeds']))}; points "
+        f"{', '.join(design['points'])}; rib offset {design.get('rib_offset_mm', 0)} mm; "
+        f"λ {design.get('tube_lambda') or 'as fitted'}; delay {design.get('delay') or 'none'}.",
+        "Simulated lockstep clock; a missed point counts its budget plus the same again.",
+        "",
+    ]
+    if timing:
+        parts += [
+            f"Run time: {_f(timing.get('wall_s'), '.0f')} s wall for "
+            f"{_f(timing.get('sim_s'), '.0f')} s simulated exam time "
+            f"(sim speed-up {_f(timing.get('sim_speedup'), '.2f')}); "
+            f"{timing.get('trials_ok', 0)} trials ok, {timing.get('trials_failed', 0)} failed.",
+            "",
+        ]
+    parts += ["## Trials", "", trials_table(rows), ""]
+    for profile, entry in stats["profiles"].items():
+        parts += [f"## {profile} operator: baseline vs VF", "", HEADER]
+        parts.append(comparison_line("exam total (s)", entry["total_s"]))
+        parts.append(comparison_line("failed points", entry["failures"]))
+        for measure in ("rib_contacts", "time_in_shadow_s", "max_force_n"):
+            parts.append(comparison_line(measure, entry[measure]))
+        for point, c in entry["per_point"].items():
+            parts.append(comparison_line(f"{point} (s)", c))
+        parts.append("")
+        n = entry["total_s"]["n"]
+        if n < 3:
+            parts += [
+                f"With {n} pair(s) the paired t-test needs n ≥ 2 and Shapiro–Wilk n ≥ 3: "
+                "dashes mark what cannot be computed.",
+                "",
+            ]
+    parts += [
+        "Tests: paired two-sided t-test on VF − baseline (scipy `ttest_rel`), t-based 95 % CI "
+        "of the mean difference; Shapiro–Wilk on the paired differences; Cohen's d_z = "
+        "mean/sd of the differences, 95 % CI by inverting the noncentral t distribution.",
+        "",
+    ]
+    return "\n".join(parts)

@@ -1,0 +1,106 @@
+"""`pleura study`: the patients made and fitted once, then every trial of the design on the
+lockstep clock (in parallel where `jobs` > 1), saved as it finishes, then the report."""
+
+from __future__ import annotations
+
+import json
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from services.study.design import StudyDesign, Trial
+from services.study.patients import fitted, served_model, synthesised
+from services.study.results_table import to_csv, trial_rows
+from services.study.trial_run import run_trial
+
+
+def run_study(
+    design: StudyDesign, out: Path, subjects_root: Path, jobs: int = 1, budget_s: float = 120.0
+) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    models: dict[str, tuple[Path, Path]] = {}
+    for patient in design.patients:
+        folder = synthesised(patient, subjects_root)
+        model = served_model(
+            fitted(patient, folder),
+            out / "models" / f"{patient}.npz",
+            design.rib_offset_mm,
+            design.tube_lambda,
+        )
+        models[patient] = (folder.resolve(), model.resolve())
+    prepared_s = time.monotonic() - started
+    trials = design.trials()
+    records: dict[str, dict] = {}
+    rows_by_trial: dict[str, list[dict]] = {}
+
+    def one(trial: Trial) -> None:
+        subject, model = models[trial.patient]
+        run_dir = Path("trials") / trial.trial_id
+        print(f"  trial {trial.trial_id} ...", flush=True)
+        run = None
+        for _ in range(2):  # one retry of a trial whose stack did not come up
+            run = run_trial(
+                out / run_dir,
+                f"study-{trial.trial_id}",
+                subject=subject,
+                model=model,
+                vf=trial.vf,
+                profile=trial.profile,
+                seed=trial.seed,
+                points=design.points,
+                delay=design.delay,
+                budget_s=budget_s,
+            )
+            if run.result is not None or run.wall_s > 0:
+                break
+        assert run is not None
+        records[trial.trial_id] = {
+            "trial": trial.as_dict(),
+            "status": "ok" if run.result is not None else "failed",
+            "error": run.error,
+            "sim_s": run.sim_s,
+            "wall_s": run.wall_s,
+            "sim_speedup": run.speedup,
+            "run_dir": str(run_dir),
+            "subject": str(subject),
+            "model": str(model),
+        }
+        if run.result is not None:
+            rows_by_trial[trial.trial_id] = trial_rows(trial.as_dict(), run.result)
+            total = run.result["total_s"]
+            print(
+                f"  trial {trial.trial_id}: total {total:.1f} s, {run.sim_s:.0f} s simulated "
+                f"in {run.wall_s:.0f} s",
+                flush=True,
+            )
+        else:
+            print(f"  trial {trial.trial_id} failed: {run.error}", flush=True)
+        _save(out, design, trials, records, rows_by_trial, started, prepared_s)
+
+    with ThreadPoolExecutor(max(1, jobs)) as pool:
+        list(pool.map(one, trials))
+    return _save(out, design, trials, records, rows_by_trial, started, prepared_s)
+
+
+def _save(out, design, trials, records, rows_by_trial, started, prepared_s) -> dict:
+    ok = [r for r in records.values() if r["status"] == "ok"]
+    sim_s = sum(r["sim_s"] for r in ok)
+    trial_wall = sum(r["wall_s"] for r in ok)
+    timing = {
+        "wall_s": time.monotonic() - started,
+        "prepare_s": prepared_s,
+        "sim_s": sim_s,
+        "sim_speedup": sim_s / trial_wall if trial_wall > 0 else None,
+        "trials_ok": len(ok),
+        "trials_failed": len(records) - len(ok),
+    }
+    ordered = [records[t.trial_id] for t in trials if t.trial_id in records]
+    rows = [row for t in trials for row in rows_by_trial.get(t.trial_id, [])]
+    (out / "study.json").write_text(
+        json.dumps({"design": design.as_dict(), "timing": timing}, indent=2)
+    )
+    (out / "trials.json").write_text(json.dumps(ordered, indent=2))
+    (out / "results.csv").write_text(to_csv(rows))
+    return timing
