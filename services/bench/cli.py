@@ -16,6 +16,7 @@ BENCHES = {
     "fit": "services.bench.fit",
     "us": "services.bench.us",
     "teleop": "services.bench.teleop",
+    "study": "services.bench.study",
 }
 
 

@@ -1,0 +1,91 @@
+"""`pleura bench study`: how fast the study's lockstep stack runs, and the live loop with the GUI.
+
+1. One exam point (R2, expert, VF on) on the default patient, every site a process on the
+   lockstep clock, as `pleura study` runs a trial: sim_speedup = simulated seconds of the
+   exam per wall second (target ≥ 2).
+2. The same point live (wall clock) for `seconds`, with the web GUI process (`pleura gui`)
+   subscribed to the session: follower_miss_pct_with_gui from the follower's 1 Hz loop
+   statistics in the recording while the leader ran. No browser is attached here (no
+   Chromium run); null where `services/gui` is absent.
+Last line: JSON {sim_speedup, follower_miss_pct_with_gui}.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from services.bench.teleop import fitted_model, loop_windows
+from services.demo.cli import default_patient
+from services.demo.stack import SiteProcesses
+from services.site.zenoh_config import free_loopback_port
+from services.study.trial_run import run_trial
+
+POINT = ("right_ics2_mcl",)
+
+
+def lockstep_speedup(subject: Path, model: Path, run_dir: Path) -> dict:
+    run = run_trial(
+        run_dir, "bench-study-lockstep", subject=subject, model=model, vf="on",
+        profile="expert", seed=1, points=POINT,
+    )  # fmt: skip
+    if run.result is None:
+        raise RuntimeError(f"the lockstep trial failed ({run.error}); see {run_dir}")
+    return {"sim_s": run.sim_s, "wall_s": run.wall_s, "sim_speedup": run.speedup}
+
+
+def live_with_gui(subject: Path, model: Path, run_dir: Path, seconds: float) -> float | None:
+    if importlib.util.find_spec("services.gui.cli") is None:
+        return None
+    session = "bench-study-live"
+    stack = SiteProcesses(run_dir, session)
+    common, peer = ["--session", session], stack.peer_args
+    mcap = run_dir / "live.mcap"
+    with stack:
+        stack.start(
+            "follower", ["follower", *common, "--listen", stack.hub, "--skin", str(subject)]
+        )
+        stack.start("anatomy", ["anatomy", *common, *peer, "--model", str(model)])
+        stack.start("ultrasound", ["us", *common, *peer, "--subject", str(subject)])
+        stack.start("recorder", ["record", *common, *peer, "-o", str(mcap)])
+        gui = ["gui", *common, *peer, "--port", str(free_loopback_port())]
+        stack.start("gui", gui)
+        if not stack.wait_alive(["follower", "anatomy", "ultrasound", "recorder"]):
+            raise RuntimeError(f"a site did not come up; see {run_dir}")
+        if stack.wait_fixtures(180.0) is None:
+            raise RuntimeError(f"the follower did not build the fixtures; see {run_dir}")
+        leader = ["leader", *common, *peer, "--device", "virtual-operator", "--subject"]
+        leader += [str(subject), "--exam", "--points", "R2", "--duration", str(seconds)]
+        stack.start("leader", leader)
+        stack.wait_exit("leader", seconds + 120.0)
+        time.sleep(0.5)
+        gui_alive = stack.procs["gui"].poll() is None
+        stack.stop()
+    if not gui_alive:
+        print(f"  the GUI process ended early; see {run_dir / 'gui.log'}")
+    return loop_windows(mcap, session)["follower"][1]
+
+
+def run(seconds: float = 30.0, out: Path | None = None) -> dict:
+    subject = default_patient(Path("runs"))
+    model = fitted_model(subject)
+    root = Path(out or tempfile.mkdtemp(prefix="pleura-bench-study-"))
+    lock = lockstep_speedup(subject, model, root / "lockstep")
+    print(
+        f"  lockstep: one exam point, {lock['sim_s']:.1f} s simulated in {lock['wall_s']:.1f} s "
+        f"wall: sim_speedup {lock['sim_speedup']:.3f} (target >= 2)"
+    )
+    miss = live_with_gui(subject, model, root / "live", seconds)
+    if miss is None:
+        print("  follower_miss_pct_with_gui: null (services/gui is not there)")
+    else:
+        print(
+            f"  live {seconds:.0f} s with the GUI process subscribed (no browser attached): "
+            f"follower misses {miss:.3f} % (target <= 0.1)"
+        )
+    result = {"sim_speedup": lock["sim_speedup"], "follower_miss_pct_with_gui": miss}
+    print(json.dumps(result))
+    return result
