@@ -15,7 +15,7 @@ from services.site.site_options import (
     transport_from_args,
 )
 
-DEVICES = ["figure-eight", "virtual-operator", "replay"]
+DEVICES = ["figure-eight", "virtual-operator", "replay", "browser"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -52,6 +52,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="one-way delay (s) the force rendering assumes (default: RTT/2 as measured)",
     )
+    gui = parser.add_argument_group("web GUI")
+    gui.add_argument(
+        "--gui",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="serve the web GUI (`pleura gui`) as a child process (default: on with "
+        "--device browser, off otherwise)",
+    )
+    gui.add_argument("--gui-port", type=int, default=8080, help="the GUI's HTTP port")
     replay = parser.add_argument_group("replay")
     replay.add_argument("--replay", type=Path, default=None, help="MCAP with a leader/cmd stream")
     replay.add_argument("--replay-absolute", action="store_true", help="do not re-index on TCP")
@@ -88,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
             expected_delay_s=args.expected_delay,
         )
         on_stop_signal(leader.stop)
+        _report_rtt_in_statistics(site, leader)
+        gui = _start_gui(args)
         if exam is not None:
             leader.run_exam(timeout_s=args.duration)
         else:
@@ -105,7 +116,42 @@ def run(args: argparse.Namespace) -> int:
             )
             print("exam result: " + json.dumps(result.model_dump(exclude={"epoch"}), default=str))
         device.close()
+        if gui is not None:
+            gui.stop()
     return 0
+
+
+def _start_gui(args: argparse.Namespace):
+    """The web GUI as a child process (never a thread of this 1 kHz site)."""
+    if not (args.gui if args.gui is not None else args.device == "browser"):
+        return None
+    from services.gui.cli import gui_address
+    from services.gui.launcher import GuiProcess, gui_command
+
+    argv = gui_command(args.session, args.gui_port, args.connect, ["--budget", str(args.budget)])
+    gui = GuiProcess(argv).start()
+    print(f"leader: GUI on {gui_address('0.0.0.0', args.gui_port)}", flush=True)
+    return gui
+
+
+def _report_rtt_in_statistics(site, leader) -> None:
+    """The leader's RTT (p50/p99 of the last ~1000 round trips) in its 1 Hz link statistics,
+    on the follower/state stream, so a GUI or a recording sees what the leader measures."""
+    import numpy as np
+
+    statistics = site.statistics
+
+    def with_rtt():
+        stats = statistics()
+        recent = leader.rtt.values[-1000:]
+        if recent:
+            p50, p99 = np.percentile(recent, [50, 99])
+            for stream in stats.streams:
+                if stream.key == site.keys.follower_state:
+                    stream.rtt_us_p50, stream.rtt_us_p99 = float(p50), float(p99)
+        return stats
+
+    site.statistics = with_rtt
 
 
 def _device_and_exam(args: argparse.Namespace, site):
@@ -113,6 +159,11 @@ def _device_and_exam(args: argparse.Namespace, site):
         from services.leader.scripted_device import FigureEightDevice
 
         return FigureEightDevice(), None
+    if args.device == "browser":
+        from schemas import GuiInput
+        from services.leader.browser_device import BrowserDevice
+
+        return BrowserDevice(site.subscribe_latest(site.keys.leader_gui_input, GuiInput)), None
     if args.device == "replay":
         from services.leader.leader_recording import read_leader_commands
         from services.leader.replay_device import ReplayDevice

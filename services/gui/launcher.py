@@ -1,0 +1,44 @@
+"""Start `pleura gui` as a child process of another site (the leader, the demo).
+
+A child process, not a thread: the GUI's websocket, image decoding and scene updates then
+never hold the 1 kHz loop's interpreter lock.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+
+
+def gui_command(session: str, port: int, connect: list[str], extra: list[str] = ()) -> list[str]:
+    argv = [sys.executable, "-m", "services.cli", "gui", "--session", session, "--port", str(port)]
+    for endpoint in connect:
+        argv += ["--connect", endpoint]
+    argv += ["--listen", "tcp/127.0.0.1:0", *extra]
+    return argv
+
+
+class GuiProcess:
+    def __init__(self, argv: list[str], log=None) -> None:
+        self.argv = argv
+        self.log = log
+        self.proc: subprocess.Popen | None = None
+
+    def start(self) -> GuiProcess:
+        out = self.log if self.log is not None else subprocess.DEVNULL
+        self.proc = subprocess.Popen(self.argv, stdout=out, stderr=subprocess.STDOUT)
+        return self
+
+    def stop(self, timeout_s: float = 10.0) -> int | None:
+        proc = self.proc
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        return proc.returncode

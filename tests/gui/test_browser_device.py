@@ -1,0 +1,90 @@
+"""The browser device: the gizmo drives the reference relative to where the probe was when
+the clutch engaged (no jump), releases with the clutch or when the GUI goes quiet."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import schemas as s
+from services.leader.browser_device import BrowserDevice
+from services.leader.quaternions import from_rotvec, multiply
+from services.site.sequence_tracker import SeqVerdict
+from services.site.site import Received
+
+TCP_P = (0.85, 0.0, 0.40)
+TCP_Q = (0.7071068, 0.0, 0.7071068, 0.0)
+
+
+class FakeInputs:
+    def __init__(self) -> None:
+        self.received: Received | None = None
+        self.now = 0
+
+    def put(self, position, orientation, clutch: bool) -> None:
+        message = s.GuiInput(
+            epoch=1, seq=1, send_time_ns=1, position=position, orientation=orientation,
+            clutch=clutch,
+        )  # fmt: skip
+        self.received = Received(message, "k", self.now, SeqVerdict.IN_ORDER)
+
+    def latest(self):
+        return self.received
+
+
+def _device() -> tuple[BrowserDevice, FakeInputs]:
+    inputs = FakeInputs()
+    device = BrowserDevice(inputs, clock_ns=lambda: inputs.now)
+    device.align(TCP_P, TCP_Q)
+    return device, inputs
+
+
+def test_without_input_or_clutch_it_holds_the_probe_disengaged() -> None:
+    device, inputs = _device()
+    reading = device.read(0)
+    assert not reading.engaged and reading.position == TCP_P
+    inputs.put((0.0, 0.3, 0.1), (1.0, 0, 0, 0), clutch=False)
+    reading = device.read(0)
+    assert not reading.engaged and reading.position == TCP_P
+
+
+def test_engaging_does_not_jump_and_motion_is_relative() -> None:
+    device, inputs = _device()
+    gizmo_p, gizmo_q = (0.5, 0.2, 0.9), (1.0, 0.0, 0.0, 0.0)  # anywhere: no jump
+    inputs.put(gizmo_p, gizmo_q, clutch=True)
+    first = device.read(0)
+    assert first.engaged and np.allclose(first.position, TCP_P)
+    assert np.allclose(first.orientation, TCP_Q, atol=1e-6)
+    turn = from_rotvec((0.0, 0.0, 0.1))
+    inputs.put((0.51, 0.2, 0.88), multiply(turn, gizmo_q), clutch=True)
+    moved = device.read(1)
+    assert np.allclose(moved.position, (0.86, 0.0, 0.38))
+    expected = multiply(turn, TCP_Q)
+    assert abs(sum(a * b for a, b in zip(moved.orientation, expected, strict=True))) > 1 - 1e-9
+    assert device.engagements == 1
+
+
+def test_release_holds_and_re_engaging_re_anchors_on_the_tcp() -> None:
+    device, inputs = _device()
+    inputs.put((0.0, 0.0, 0.0), (1.0, 0, 0, 0), clutch=True)
+    device.read(0)
+    inputs.put((0.02, 0.0, 0.0), (1.0, 0, 0, 0), clutch=True)
+    assert np.allclose(device.read(0).position, (0.87, 0.0, 0.40))
+    inputs.put((0.02, 0.0, 0.0), (1.0, 0, 0, 0), clutch=False)
+    released = device.read(0)
+    assert not released.engaged and np.allclose(released.position, (0.87, 0.0, 0.40))
+    device.observe_state((0.86, 0.0, 0.41), TCP_Q, (0.0,) * 6)  # the probe settled here
+    inputs.put((0.3, 0.3, 0.3), (1.0, 0, 0, 0), clutch=True)
+    again = device.read(0)
+    assert again.engaged and np.allclose(again.position, (0.86, 0.0, 0.41))
+    assert device.engagements == 2
+
+
+def test_a_quiet_gui_releases_the_clutch() -> None:
+    device, inputs = _device()
+    inputs.put((0.0, 0.0, 0.0), (1.0, 0, 0, 0), clutch=True)
+    assert device.read(0).engaged
+    inputs.now = int(0.6e9)  # no new input for 0.6 s
+    assert not device.read(0).engaged
+    assert math.isfinite(device.read(0).position[0])
