@@ -72,7 +72,9 @@ def plot_durations(rows: list[dict], out_png: Path, profile: str) -> Path:
                 bottom += height
     ax.set_xticks(range(len(patients)), patients)
     ax.set_ylabel("exam duration (s; a miss counts budget + penalty)")
-    ax.set_title(f"Exam duration per subject, {profile} operator (hatched: missed point)")
+    ax.set_title(
+        f"Exam duration per subject, {profile} operator\n(hatched: missed point)", fontsize=10
+    )
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)

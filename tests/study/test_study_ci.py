@@ -1,0 +1,44 @@
+"""A CI-sized study as a test: one patient (the default one), one point, both conditions,
+every site a process on the lockstep clock; then its results table, stats and report."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from services.study.results_table import from_csv
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
+def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
+    out = tmp_path / "study"
+    done = subprocess.run(
+        [
+            sys.executable, "-m", "services.cli", "study", "--patient-names", "default",
+            "--points", "R2", "--profiles", "expert", "--out", str(out),
+            "--subjects-root", str(REPO / "runs"),
+        ],
+        capture_output=True, text=True, cwd=REPO, timeout=1700,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    rows = from_csv((out / "results.csv").read_text())
+    assert {r["condition"] for r in rows} == {"baseline", "vf"}
+    assert len(rows) == 2 and {r["point"] for r in rows} == {"right_ics2_mcl"}
+    assert len({r["pair_id"] for r in rows}) == 1  # paired by seed
+    for r in rows:
+        assert math.isfinite(r["scored_s"]) and 0 < r["scored_s"] <= 240.0
+        assert (out / "trials" / r["trial_id"] / "trial.mcap").stat().st_size > 0
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["profiles"]["expert"]["total_s"]["n"] == 1
+    assert (out / "report.md").read_text().startswith("# pleura study")
+    assert (out / "figures" / "durations_expert.png").exists()
+    timing = json.loads((out / "study.json").read_text())["timing"]
+    assert timing["trials_ok"] == 2 and timing["sim_speedup"] > 0
