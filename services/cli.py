@@ -39,8 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue  # that service has no verbs yet
+            if exc.name is not None and (name == exc.name or name.startswith(exc.name + ".")):
+                continue  # that service (or its package) is not there: no verbs from it
             raise
         module.register(subparsers)
     return parser
