@@ -27,13 +27,15 @@ from services.study.trial_run import run_trial
 POINT = ("right_ics2_mcl",)
 
 
-def lockstep_speedup(subject: Path, model: Path, run_dir: Path) -> dict:
+def lockstep_speedup(subject: Path, model: Path, run_dir: Path, record: bool = True) -> dict:
     run = run_trial(
         run_dir, "bench-study-lockstep", subject=subject, model=model, vf="on",
-        profile="expert", seed=1, points=POINT,
+        profile="expert", seed=1, points=POINT, record=record,
     )  # fmt: skip
     if run.result is None:
         raise RuntimeError(f"the lockstep trial failed ({run.error}); see {run_dir}")
+    cpu = ", ".join(f"{n} {v:.0f}" for n, v in (run.cpu_pct or {}).items())
+    print(f"  CPU % of one core over the exam{'' if record else ' (no recorder)'}: {cpu}")
     return {"sim_s": run.sim_s, "wall_s": run.wall_s, "sim_speedup": run.speedup}
 
 
@@ -78,6 +80,8 @@ def run(seconds: float = 30.0, out: Path | None = None) -> dict:
         f"  lockstep: one exam point, {lock['sim_s']:.1f} s simulated in {lock['wall_s']:.1f} s "
         f"wall: sim_speedup {lock['sim_speedup']:.3f} (target >= 2)"
     )
+    bare = lockstep_speedup(subject, model, root / "lockstep-unrecorded", record=False)
+    print(f"  lockstep without the recorder: sim_speedup {bare['sim_speedup']:.3f}")
     miss = live_with_gui(subject, model, root / "live", seconds)
     if miss is None:
         print("  follower_miss_pct_with_gui: null (services/gui is not there)")

@@ -63,6 +63,7 @@ def run_study(
             "sim_s": run.sim_s,
             "wall_s": run.wall_s,
             "sim_speedup": run.speedup,
+            "cpu_pct": run.cpu_pct,
             "run_dir": str(run_dir),
             "subject": str(subject),
             "model": str(model),

@@ -28,6 +28,8 @@ class TrialRun:
     sim_s: float
     wall_s: float
     error: str | None = None
+    cpu_pct: dict[str, float] | None = None
+    """Per site, CPU time over the exam in percent of one core (with worker children)."""
 
     @property
     def speedup(self) -> float | None:
@@ -94,11 +96,14 @@ def run_trial(
             error = "the follower did not build the served model's fixtures"
         else:
             error = start_participants(stack, leader, lock, peer, subject)
+        cpu_pct = None
         if error is None:
-            t0 = time.monotonic()
+            t0, cpu0 = time.monotonic(), _cpu_seconds(stack)
             limit = 600.0 + 8.0 * budget_s * len(points)  # 1/8 real time at worst
             code = stack.wait_exit("leader", limit)
             wall_s = time.monotonic() - t0
+            cpu1 = _cpu_seconds(stack)
+            cpu_pct = {n: 100.0 * (cpu1[n] - cpu0[n]) / wall_s for n in cpu1 if n in cpu0}
             if code is None:
                 error = f"the exam did not end within {limit:.0f} s"
             elif code != 0:
@@ -115,7 +120,19 @@ def run_trial(
     sim_s = int(cycles.group(1)) / 1000.0 if cycles else 0.0
     if result is not None:
         (run_dir / "exam_result.json").write_text(json.dumps(result, indent=2))
-    return TrialRun(result=result, sim_s=sim_s, wall_s=wall_s, error=error)
+    return TrialRun(result=result, sim_s=sim_s, wall_s=wall_s, error=error, cpu_pct=cpu_pct)
+
+
+def _cpu_seconds(stack: SiteProcesses) -> dict[str, float]:
+    out = {}
+    for name, proc in stack.procs.items():
+        try:
+            parent = psutil.Process(proc.pid)
+            family = [parent, *parent.children(recursive=True)]
+            out[name] = sum(sum(p.cpu_times()[:2]) for p in family)
+        except psutil.NoSuchProcess:
+            continue
+    return out
 
 
 def start_participants(
