@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     study.add_argument(
         "--lambda", dest="tube_lambda", type=float, default=None, help="model error: tube λ"
     )
-    study.add_argument("--delay", default=None, help="one-way delay on the follower, e.g. 50ms")
+    study.add_argument(
+        "--delay", default=None, help="one-way delay, e.g. 50ms (refused for now: docs/study.md)"
+    )
     study.add_argument("--budget", type=float, default=120.0, help="seconds per point")
     study.add_argument("--jobs", type=int, default=1, help="trials in parallel")
     study.add_argument("--out", type=Path, default=None, help="default runs/study-DATE")
@@ -42,6 +44,15 @@ def run_study(args: argparse.Namespace) -> int:
     from services.study.report import regenerate
     from services.study.study_run import run_study as run
 
+    if args.delay:
+        # The sites' injectors release delayed samples on a wall-clock thread even on the
+        # lockstep clock (NetworkInjector's own scheduler; SteppedDelayLine is not wired to
+        # the lockstep clock), and the driver waits for every announced sample: the delay
+        # would vanish from simulated time and only slow the run down.
+        raise ValueError(
+            "--delay is not simulated on the lockstep clock yet (the sites' delay lines run "
+            "on wall time); run delay studies live with `pleura demo --delay`"
+        )
     names = (
         tuple(n.strip() for n in args.patient_names.split(",") if n.strip())
         if args.patient_names

@@ -78,3 +78,8 @@ def test_the_csv_round_trips(results_dir: Path):
 
 def test_report_refuses_a_folder_without_results(tmp_path: Path):
     assert main(["report", str(tmp_path)]) == 2
+
+
+def test_study_refuses_a_delay_it_cannot_simulate(capsys):
+    assert main(["study", "--patients", "1", "--delay", "50ms"]) == 2
+    assert "lockstep" in capsys.readouterr().err
