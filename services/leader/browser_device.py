@@ -18,8 +18,9 @@ from schemas import GuiInput
 from services.leader import quaternions as quat
 from services.leader.device import DeviceReading, Quat, Vec3
 
-STALE_S = 0.5
-"""The GUI sends ~30 Hz: half a second without input releases the clutch."""
+STALE_S = 1.0
+"""The GUI sends ~30 Hz: a second without input (a closed tab, a stalled browser) releases
+the clutch."""
 
 
 class BrowserDevice:

@@ -85,6 +85,6 @@ def test_a_quiet_gui_releases_the_clutch() -> None:
     device, inputs = _device()
     inputs.put((0.0, 0.0, 0.0), (1.0, 0, 0, 0), clutch=True)
     assert device.read(0).engaged
-    inputs.now = int(0.6e9)  # no new input for 0.6 s
+    inputs.now = int(1.1e9)  # no new input for 1.1 s
     assert not device.read(0).engaged
     assert math.isfinite(device.read(0).position[0])
