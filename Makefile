@@ -18,11 +18,14 @@ $(STAMP): pyproject.toml Makefile
 	$(BIN)/pip install -q -e '.[$(EXTRAS)]' --config-settings editable_mode=compat
 	touch $(STAMP)
 
-# System libraries: libusb-1.0 for open3d, OSMesa for MuJoCo's offscreen rendering.
+# System libraries: libusb-1.0 for open3d, OSMesa for MuJoCo's offscreen rendering (the
+# camera views), headless Chromium and its driver for the GUI's browser test.
 system-deps:
 	@missing=""; \
 	ldconfig -p | grep -q 'libusb-1.0.so' || missing="$$missing libusb-1.0-0"; \
 	ldconfig -p | grep -q 'libOSMesa.so' || missing="$$missing libosmesa6"; \
+	command -v chromium >/dev/null || missing="$$missing chromium"; \
+	command -v chromedriver >/dev/null || missing="$$missing chromium-driver"; \
 	if [ -n "$$missing" ]; then \
 		if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
 			echo "installing system packages:$$missing"; \

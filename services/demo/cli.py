@@ -34,7 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs"), help="where runs are written")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--delay", default=None, help="inject a delay on the follower, e.g. 50ms")
-    parser.add_argument("--headless", action="store_true", help="no GUI (the only mode so far)")
+    parser.add_argument("--headless", action="store_true", help="no web GUI and no camera views")
+    parser.add_argument("--gui-port", type=int, default=8080, help="the web GUI's HTTP port")
     parser.add_argument("--vf", choices=["on", "off"], default="on", help="virtual fixtures")
     parser.add_argument(
         "--profile", default="expert", help="virtual operator profile (naive, expert, or JSON)"
@@ -63,8 +64,18 @@ def run(args: argparse.Namespace) -> int:
         fit = ["anatomy", *common, *peer, "--fit-captures", str(subject / "captures")]
         stack.start("anatomy", [*fit, "--subject", "default"])
         stack.start("ultrasound", ["us", *common, *peer, "--subject", str(subject)])
-        if not stack.wait_alive(["follower", "recorder", "anatomy", "ultrasound"]):
+        sites = ["follower", "recorder", "anatomy", "ultrasound"]
+        if not args.headless:
+            stack.start("cameras", ["cameras", *common, *peer, "--skin", str(subject)])
+            gui = ["gui", *common, *peer, "--port", str(args.gui_port)]
+            stack.start("gui", gui)
+            sites += ["cameras", "gui"]
+        if not stack.wait_alive(sites):
             return _failed(stack, "a site did not come up")
+        if not args.headless:
+            from services.gui.cli import gui_address
+
+            print(f"  GUI: {gui_address('0.0.0.0', args.gui_port)} (open it in a browser)")
         print("  fitting the default patient from its captures ...", flush=True)
         fitted = stack.wait_log("anatomy", "anatomy: fitted", 300.0)
         if fitted is None:
@@ -98,7 +109,9 @@ def run(args: argparse.Namespace) -> int:
         time.sleep(0.5)  # the recorder's last samples
         codes = stack.stop()
     failed = {n: c for n, c in codes.items() if c not in (0, -15)}
-    for name in ("leader", "follower", "ultrasound", "recorder", "anatomy"):
+    for name in ("leader", "follower", "ultrasound", "recorder", "anatomy", "cameras", "gui"):
+        if name not in stack.procs:
+            continue
         for line in stack.tail(name):
             print(f"  [{name}] {line}")
     if failed:

@@ -55,10 +55,9 @@ def run(args: argparse.Namespace) -> int:
         on_stop_signal(stop.set)
         if args.duration is not None:
             threading.Timer(args.duration, stop.set).start()
-        print(
-            f"pleura gui: session {args.session!r} on {gui_address(args.host, args.port)}",
-            flush=True,
-        )
+        port = server.get_port()
+        busy = "" if port == args.port else f" (port {args.port} was busy)"
+        print(f"gui: session {args.session!r} on {gui_address(args.host, port)}{busy}", flush=True)
         try:
             app.run(stop, args.rate)
         finally:

@@ -26,8 +26,9 @@ class GuiProcess:
         self.proc: subprocess.Popen | None = None
 
     def start(self) -> GuiProcess:
-        out = self.log if self.log is not None else subprocess.DEVNULL
-        self.proc = subprocess.Popen(self.argv, stdout=out, stderr=subprocess.STDOUT)
+        # Default: the parent's output, so the GUI's own line (the address it serves, which
+        # differs from the one asked for when that port is busy) shows in the site's log.
+        self.proc = subprocess.Popen(self.argv, stdout=self.log, stderr=subprocess.STDOUT)
         return self
 
     def stop(self, timeout_s: float = 10.0) -> int | None:
