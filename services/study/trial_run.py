@@ -100,9 +100,12 @@ def run_trial(
         if error is None:
             t0, cpu0 = time.monotonic(), _cpu_seconds(stack)
             limit = 600.0 + 8.0 * budget_s * len(points)  # 1/8 real time at worst
-            code = stack.wait_exit("leader", limit)
+            code, cpu1 = None, dict(cpu0)
+            while code is None and time.monotonic() - t0 < limit:
+                cpu1.update(_cpu_seconds(stack))  # the leader's last figures before it exits
+                code = stack.wait_exit("leader", 1.0)
             wall_s = time.monotonic() - t0
-            cpu1 = _cpu_seconds(stack)
+            cpu1.update(_cpu_seconds(stack))
             cpu_pct = {n: 100.0 * (cpu1[n] - cpu0[n]) / wall_s for n in cpu1 if n in cpu0}
             if code is None:
                 error = f"the exam did not end within {limit:.0f} s"
