@@ -40,7 +40,7 @@ def run_study(
         run_dir = Path("trials") / trial.trial_id
         print(f"  trial {trial.trial_id} ...", flush=True)
         run = None
-        for _ in range(2):  # one retry of a trial whose stack did not come up
+        for _ in range(2):
             run = run_trial(
                 out / run_dir,
                 f"study-{trial.trial_id}",
@@ -53,8 +53,8 @@ def run_study(
                 delay=design.delay,
                 budget_s=budget_s,
             )
-            if run.result is not None or run.wall_s > 0:
-                break
+            if run.result is not None or not (run.wall_s == 0 or "stalled" in (run.error or "")):
+                break  # retried: a stack that did not come up, a lockstep stall
         assert run is not None
         records[trial.trial_id] = {
             "trial": trial.as_dict(),

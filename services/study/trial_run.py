@@ -100,14 +100,17 @@ def run_trial(
         if error is None:
             t0, cpu0 = time.monotonic(), _cpu_seconds(stack)
             limit = 600.0 + 8.0 * budget_s * len(points)  # 1/8 real time at worst
-            code, cpu1 = None, dict(cpu0)
-            while code is None and time.monotonic() - t0 < limit:
+            code, cpu1, stalled = None, dict(cpu0), None
+            while code is None and time.monotonic() - t0 < limit and stalled is None:
                 cpu1.update(_cpu_seconds(stack))  # the leader's last figures before it exits
                 code = stack.wait_exit("leader", 1.0)
+                stalled = lockstep_stall(stack.log_path("follower"))
             wall_s = time.monotonic() - t0
             cpu1.update(_cpu_seconds(stack))
             cpu_pct = {n: 100.0 * (cpu1[n] - cpu0[n]) / wall_s for n in cpu1 if n in cpu0}
-            if code is None:
+            if stalled is not None:
+                error = f"lockstep stalled at t = {stalled / 1e9:.3f} s (a lost tick or ack)"
+            elif code is None:
                 error = f"the exam did not end within {limit:.0f} s"
             elif code != 0:
                 error = f"the leader exited with {code}"
@@ -124,6 +127,25 @@ def run_trial(
     if result is not None:
         (run_dir / "exam_result.json").write_text(json.dumps(result, indent=2))
     return TrialRun(result=result, sim_s=sim_s, wall_s=wall_s, error=error, cpu_pct=cpu_pct)
+
+
+_WAITING = re.compile(r"lockstep waiting for \[[^\]]*\] at t=(\d+) ns")
+
+
+def lockstep_stall(follower_log: Path, warnings: int = 8) -> int | None:
+    """The simulated time the driver has been stuck at for `warnings` of its 5 s warnings
+    (40 s by default), past t = 0 (start-up waits are not stalls); else None.
+
+    The clock's ticks and acks go with the control streams' DROP congestion control, so a
+    sample dropped under CPU starvation is never re-sent and the run cannot go on."""
+    try:
+        text = follower_log.read_text(errors="replace")[-20_000:]
+    except FileNotFoundError:
+        return None
+    times = _WAITING.findall(text)
+    if len(times) < warnings or times[-1] == "0":
+        return None
+    return int(times[-1]) if len(set(times[-warnings:])) == 1 else None
 
 
 def _cpu_seconds(stack: SiteProcesses) -> dict[str, float]:
