@@ -70,7 +70,11 @@ def run_trial(
     """Run one lockstep exam and return its ExamResult (as a dict), simulated and wall
     seconds of the exam. Logs and the MCAP go to `run_dir`."""
     stack = SiteProcesses(run_dir, session)
-    lock = ["--session", session, "--seed", str(seed), "--clock", "lockstep"]
+    # No SCHED_FIFO and no niceness on the lockstep clock: nothing runs against a deadline,
+    # every tick waits for the slowest site, and a real-time site polling for its peers'
+    # samples starves the very processes it waits for (measured: load average over 100 on
+    # 2 cores, ticks lost to DROP congestion control).
+    lock = ["--session", session, "--seed", str(seed), "--clock", "lockstep", "--rt-priority", "0"]
     peer = stack.peer_args
     follower = ["-v", "follower", *lock, "--listen", stack.hub, "--skin", str(subject)]
     follower += ["--vf", vf, "--lockstep-participants", "leader,ultrasound"]
@@ -86,7 +90,8 @@ def run_trial(
         sites = ["follower", "anatomy"]
         if record:
             mcap = str(run_dir / "trial.mcap")
-            stack.start("recorder", ["record", "--session", session, *peer, "-o", mcap])
+            record_args = ["record", "--session", session, "--rt-priority", "0", *peer]
+            stack.start("recorder", [*record_args, "-o", mcap])
             sites.append("recorder")
         for name, argv in (extra_sites or {}).items():
             stack.start(name, argv)
@@ -175,5 +180,5 @@ def start_participants(
         return "the leader did not come up"
     if not wait_idle(stack.procs["leader"].pid, 120.0):
         return "the leader did not reach its loop"
-    stack.start("ultrasound", ["us", *lock, *peer, "--subject", str(subject)])
+    stack.start("ultrasound", ["us", *lock, *peer, "--nice", "0", "--subject", str(subject)])
     return None
