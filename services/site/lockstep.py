@@ -115,13 +115,13 @@ class LockstepParticipant(LockstepClock):
         self._ticked = threading.Event()
         self._tick: ClockTick | None = None
         self.stall_warn_s = 5.0
+        self._announcing = False
 
     def attach(self, site: Site) -> None:
         self._site = site
         self._ack_pub = site.publisher(site.keys.clock_ack(site.name), ClockAck, StreamKind.CONTROL)
         site.subscribe(site.keys.clock, ClockTick, self._on_tick)
         self.on_cycle_done.append(self._ack)
-        threading.Thread(target=self._announce, name="lockstep-ready", daemon=True).start()
 
     def _announce(self) -> None:
         # Say "ready at 0" until the driver's first tick shows it heard us.
@@ -134,6 +134,12 @@ class LockstepParticipant(LockstepClock):
         self.advance_to(received.message.sim_time_ns)
 
     def sleep_until(self, deadline_ns: int) -> bool:
+        if not self._announcing:
+            # Ready only once the loop has chosen its first deadline: a tick that came
+            # earlier would move "now" past it, and the loop would wait for the next tick
+            # while the driver waits for the ack of this one.
+            self._announcing = True
+            threading.Thread(target=self._announce, name="lockstep-ready", daemon=True).start()
         if not super().sleep_until(deadline_ns):
             return False
         # The driver's state of this tick may still be in flight behind the tick: wait for it.

@@ -116,9 +116,12 @@ class Publisher(Generic[M]):
         self.seq = 0
         self._stream = issubclass(cls, StreamMessage)
         self._encoding = zenoh.Encoding(encoding_for(cls))
-        self._publisher = site.session.declare_publisher(
-            key, encoding=self._encoding, **publisher_qos(kind)
-        )
+        qos = publisher_qos(kind)
+        if site.clock.name == "lockstep":
+            # Simulated time waits for every sample a site announced: a sample dropped under
+            # congestion would stall the run for good, and blocking costs only wall time.
+            qos["congestion_control"] = zenoh.CongestionControl.BLOCK
+        self._publisher = site.session.declare_publisher(key, encoding=self._encoding, **qos)
 
     def publish(self, **fields: Any) -> M:
         """Build (validated), stamp, encode and send a stream message; returns it."""
