@@ -8,6 +8,9 @@ import pytest
 from pleura_testing import free_port
 
 os.environ.setdefault("PLEURA_VALIDATE_SEND", "1")
+# Offscreen rendering on a machine without a display: chosen before anything imports MuJoCo's
+# GL backend (an earlier test importing it with another choice makes rendering fail).
+os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 
 @pytest.fixture
