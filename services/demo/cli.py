@@ -63,10 +63,15 @@ def run(args: argparse.Namespace) -> int:
         stack.start("recorder", ["record", *common, *peer, "-o", str(mcap)])
         fit = ["anatomy", *common, *peer, "--fit-captures", str(subject / "captures")]
         stack.start("anatomy", [*fit, "--subject", "default"])
-        stack.start("ultrasound", ["us", *common, *peer, "--subject", str(subject)])
+        # Not niced here: the follower's loop is SCHED_FIFO, which no niceness touches, and a
+        # niced ultrasound starved by the GUI and cameras misses frames and breaks the 2 s rule.
+        ultrasound = ["us", *common, *peer, "--subject", str(subject), "--nice", "0"]
+        stack.start("ultrasound", ultrasound)
         sites = ["follower", "recorder", "anatomy", "ultrasound"]
         if not args.headless:
-            stack.start("cameras", ["cameras", *common, *peer, "--skin", str(subject)])
+            # 2 Hz, not 10: software rendering would otherwise starve the simulation on 2 cores.
+            cameras = ["cameras", *common, *peer, "--skin", str(subject), "--rate", "2"]
+            stack.start("cameras", cameras)
             gui = ["gui", *common, *peer, "--port", str(args.gui_port)]
             stack.start("gui", gui)
             sites += ["cameras", "gui"]
