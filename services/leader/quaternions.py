@@ -12,6 +12,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from services.follower.rotations import quat_conjugate as conjugate  # one product for both sites
+from services.follower.rotations import quat_multiply as multiply
+
 Quat = tuple[float, float, float, float]
 Vec = tuple[float, float, float]
 IDENTITY: Quat = (1.0, 0.0, 0.0, 0.0)
@@ -26,21 +29,6 @@ def as_quat(q: Sequence[float]) -> Quat:
     if w < 0.0:
         n = -n
     return (float(w / n), float(x / n), float(y / n), float(z / n))
-
-
-def multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def conjugate(q: Sequence[float]) -> Quat:
-    return (q[0], -q[1], -q[2], -q[3])
 
 
 def dot(a: Sequence[float], b: Sequence[float]) -> float:
