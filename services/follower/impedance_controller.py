@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from services.follower.impedance_kernel import impedance_law
 from services.follower.robot_model import RobotDynamics, RobotModel
 
 
@@ -111,11 +112,14 @@ class CartesianImpedanceController:
         self.stiffness = np.array([p.translational_stiffness] * 3 + [p.rotational_stiffness] * 3)
         self.tau_limit = p.torque_limit_scale * np.asarray(tau_limit, float)
         self.nullspace_target = np.asarray(nullspace_target, float).copy()
-        self._neg_tau_limit = -self.tau_limit
-        self._two_xi_sqrt_stiffness_col = (2.0 * p.damping_ratio * np.sqrt(self.stiffness))[:, None]
-        self._kn = p.nullspace_stiffness
-        self._dn = p.nullspace_damping
+        self._two_xi_sqrt_stiffness = 2.0 * p.damping_ratio * np.sqrt(self.stiffness)
+        self._kn = float(p.nullspace_stiffness)
+        self._dn = float(p.nullspace_damping)
         self._kn_target = self._kn * self.nullspace_target
+        self._max_force = float(p.max_force_per_axis)
+        self._tool_frame = p.force_limit_frame == "tool"
+        self._zero_twist = np.zeros(6)
+        self._warm_up()
 
     def set_nullspace_target(self, q_target: np.ndarray) -> None:
         self.nullspace_target = np.asarray(q_target, float).copy()
@@ -137,48 +141,62 @@ class CartesianImpedanceController:
     ) -> ControlOutput:
         """Joint torques for one cycle. `reference_twist` (base frame, [v; ω]) defaults to 0.
 
-        Written for few numpy calls (each costs 1–3 µs here): D is never formed, D ẋ̃ is
-        applied as 2ξ (B V √W)(B V)ᵀ ẋ̃, and Jᵀ is applied once to F − Λ J M⁻¹ τ₀.
+        The law runs in one compiled kernel (`impedance_kernel.impedance_law`, ~12 µs; as
+        numpy calls it cost ~70 µs of call overhead): D is never formed, D ẋ̃ is applied as
+        2ξ (B V √W)(B V)ᵀ ẋ̃, and Jᵀ is applied once to F − Λ J M⁻¹ τ₀.
         The null-space target is read at construction (`set_nullspace_target` to change).
         """
-        dot = np.dot  # np.dot beats @ by ~1 µs per call on these sizes
-        error = np.empty(6)
-        error[:3] = reference_position - dynamics.tcp_position
-        error[3:] = pin.log3(dot(reference_rotation, dynamics.tcp_rotation.T))
-        error_rate = -dynamics.tcp_twist
-        if reference_twist is not None:
-            error_rate += reference_twist
-        # (2ξ)² B⁻¹ K B⁻ᵀ = V W' Vᵀ: then √W' = 2ξ √W directly
-        scaled = self._two_xi_sqrt_stiffness_col * dynamics.task_inertia_inv_chol
-        w, v, info = lapack.dsyev(dot(scaled.T, scaled))
-        if info != 0:
-            raise np.linalg.LinAlgError("eigen-decomposition of B⁻¹ K B⁻ᵀ failed")
-        bv = dot(dynamics.task_inertia_sqrt, v)
-        wrench = self.stiffness * error
-        spring_limited = self._limit_force(wrench, dynamics.tcp_rotation)
-        wrench += dot(bv * np.sqrt(np.abs(w)), dot(error_rate, bv))  # abs: K may have zeros
-        force_limited = self._limit_force(wrench, dynamics.tcp_rotation) or spring_limited
-        tau0 = self._kn_target - self._kn * dynamics.q - self._dn * dynamics.dq
-        # Jᵀ F + (I − Jᵀ Λ J M⁻¹) τ₀ = Jᵀ (F − Λ J M⁻¹ τ₀) + τ₀
-        tau = dot(wrench - dot(dynamics.jacobian_bar_t, tau0), dynamics.jacobian)
-        tau += tau0
-        tau += dynamics.nonlinear_effects
-        clipped = np.minimum(np.maximum(tau, self._neg_tau_limit), self.tau_limit)
-        torque_limited = clipped.tolist() != tau.tolist()  # cheaper than ndarray.any()
-        return ControlOutput(clipped, wrench, error, force_limited, torque_limited)
+        n = self.tau_limit.shape[0]
+        torque, wrench, error = np.empty(n), np.empty(6), np.empty(6)
+        force_limited, torque_limited = impedance_law(
+            np.ascontiguousarray(reference_position, dtype=float),
+            np.ascontiguousarray(reference_rotation, dtype=float),
+            self._zero_twist
+            if reference_twist is None
+            else np.ascontiguousarray(reference_twist, dtype=float),
+            dynamics.tcp_position,
+            dynamics.tcp_rotation,
+            dynamics.tcp_twist,
+            dynamics.task_inertia_inv_chol,
+            dynamics.task_inertia_sqrt,
+            dynamics.jacobian_bar_t,
+            dynamics.jacobian,
+            dynamics.q,
+            dynamics.dq,
+            dynamics.nonlinear_effects,
+            self.stiffness,
+            self._two_xi_sqrt_stiffness,
+            self._kn_target,
+            self.tau_limit,
+            self._kn,
+            self._dn,
+            self._max_force,
+            self._tool_frame,
+            torque,
+            wrench,
+            error,
+        )
+        return ControlOutput(torque, wrench, error, force_limited, torque_limited)
 
-    def _limit_force(self, wrench: np.ndarray, rotation: np.ndarray) -> bool:
-        """Clip each translational component to the limit, in the configured frame."""
-        limit = self.parameters.max_force_per_axis
-        if self.parameters.force_limit_frame == "tool":
-            local = wrench[:3] @ rotation  # Rᵀ f
-            fx, fy, fz = local.tolist()
-            if max(abs(fx), abs(fy), abs(fz)) <= limit:
-                return False
-            wrench[:3] = rotation @ np.minimum(np.maximum(local, -limit), limit)
-            return True
-        fx, fy, fz = wrench[:3].tolist()
-        if max(abs(fx), abs(fy), abs(fz)) <= limit:
-            return False
-        wrench[:3] = np.minimum(np.maximum(wrench[:3], -limit), limit)
-        return True
+    def _warm_up(self) -> None:
+        """One call on a made-up state, so the kernel is compiled (or loaded from numba's
+        cache) before the 1 kHz loop and not in its first cycle."""
+        n = self.tau_limit.shape[0]
+        eye6, zeros6 = np.eye(6), np.zeros(6)
+        jacobian = np.ascontiguousarray(np.eye(6, n))
+        dynamics = RobotDynamics(
+            q=self.nullspace_target.copy(),
+            dq=np.zeros(n),
+            mass_matrix=np.eye(n),
+            mass_matrix_inv_chol=np.eye(n),
+            nonlinear_effects=np.zeros(n),
+            jacobian=jacobian,
+            tcp_position=zeros6[:3].copy(),
+            tcp_rotation=np.eye(3),
+            tcp_twist=zeros6.copy(),
+            task_inertia=eye6.copy(),
+            task_inertia_sqrt=eye6.copy(),
+            task_inertia_inv_chol=eye6.copy(),
+            jacobian_bar_t=jacobian.copy(),
+        )
+        self.compute(dynamics, np.zeros(3), np.eye(3))

@@ -2,7 +2,7 @@
 
 One call to `RobotModel.compute(q, dq)` returns a `RobotDynamics` snapshot (M, M⁻¹, g,
 Coriolis, TCP pose, 6×7 Jacobian in LOCAL_WORLD_ALIGNED, task-space inertia Λ). It is
-written for a 1 kHz loop: preallocated Pinocchio data, no Python loops, one matrix inverse.
+written for a 1 kHz loop: preallocated Pinocchio data and one compiled kernel for the rest.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
+from services.follower.impedance_kernel import MASS_NOT_PD, TASK_NOT_PD, task_space_terms
 from services.follower.robot_description import TCP_FRAME, URDF_PATH
 
 
@@ -72,36 +72,44 @@ class RobotModel:
         self.tau_limit = np.array(self.model.effortLimit, dtype=float)
         self._eye6 = np.eye(6)
         self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self.compute(self.q_middle, np.zeros(self.n_joints))  # warm-up: compile/load kernel
 
     def compute(self, q: np.ndarray, dq: np.ndarray) -> RobotDynamics:
-        """All per-cycle dynamics at (q, dq) (~50 µs on the 2-core dev VM).
+        """All per-cycle dynamics at (q, dq) (~15 µs on the 2-core dev VM).
 
-        Inverses come from Cholesky factors through LAPACK directly: numpy's linalg wrappers
-        cost 10–20 µs each on 6×6 matrices. M = Lm Lmᵀ gives M⁻¹ = Lm⁻ᵀ Lm⁻¹ and
-        J M⁻¹ Jᵀ = XᵀX with X = Lm⁻¹ Jᵀ; J M⁻¹ Jᵀ = L Lᵀ gives Λ = L⁻ᵀ L⁻¹.
+        Three Pinocchio calls (~6 µs), then the factorisations and products in one compiled
+        kernel (`impedance_kernel.task_space_terms`): through numpy/LAPACK wrappers they cost
+        ~40 µs of call overhead. M = Lm Lmᵀ gives M⁻¹ = Lm⁻ᵀ Lm⁻¹ and J M⁻¹ Jᵀ = XᵀX with
+        X = Lm⁻¹ Jᵀ; J M⁻¹ Jᵀ = L Lᵀ gives Λ = L⁻ᵀ L⁻¹.
         """
         model, data = self.model, self.data
-        q = np.asarray(q, dtype=float)
-        dq = np.asarray(dq, dtype=float)
+        q = np.ascontiguousarray(q, dtype=float)
+        dq = np.ascontiguousarray(dq, dtype=float)
         # one call: forward kinematics, the frame's Jacobian and data.oMf[tcp]
-        # Pinocchio returns copies (not views of Data) and, in 4.x, fills both triangles of M
+        # Pinocchio returns C-contiguous copies (not views of Data) and, in 4.x, fills both
+        # triangles of M
         jac = pin.computeFrameJacobian(model, data, q, self.tcp_frame_id, self._frame)
         mass = pin.crba(model, data, q)
         nle = pin.nonLinearEffects(model, data, q, dq)
-        chol_m, info = lapack.dpotrf(mass, lower=1, clean=1)
-        if info != 0:
+        n, empty = self.n_joints, np.empty
+        chol_m_inv, chol, sqrt_lambda = empty((n, n)), empty((6, 6)), empty((6, 6))
+        task_inertia, jbar_t, twist = empty((6, 6)), empty((6, n)), empty(6)
+        status = task_space_terms(
+            mass,
+            jac,
+            dq,
+            self.singularity_damping,
+            chol_m_inv,
+            chol,
+            sqrt_lambda,
+            task_inertia,
+            jbar_t,
+            twist,
+        )
+        if status == MASS_NOT_PD:
             raise np.linalg.LinAlgError("mass matrix is not positive definite")
-        chol_m_inv, _ = lapack.dtrtri(chol_m, lower=1)
-        dot = np.dot  # np.dot beats @ by ~1 µs per call on these sizes
-        x = dot(chol_m_inv, jac.T)
-        task_inv = dot(x.T, x)
-        task_inv.flat[::7] += self.singularity_damping
-        chol, info = lapack.dpotrf(task_inv, lower=1, clean=1)
-        if info != 0:
+        if status == TASK_NOT_PD:
             raise np.linalg.LinAlgError("J M⁻¹ Jᵀ is not positive definite")
-        chol_inv, _ = lapack.dtrtri(chol, lower=1)
-        sqrt_lambda = chol_inv.T
-        task_inertia = dot(sqrt_lambda, chol_inv)
         placement = data.oMf[self.tcp_frame_id]
         return RobotDynamics(
             q,
@@ -112,11 +120,11 @@ class RobotModel:
             jac,
             placement.translation.copy(),
             placement.rotation.copy(),
-            dot(jac, dq),
+            twist,
             task_inertia,
             sqrt_lambda,
             chol,
-            dot(dot(task_inertia, x.T), chol_m_inv),  # Λ J Lm⁻ᵀ Lm⁻¹ = Λ J M⁻¹
+            jbar_t,
         )
 
     def gravity(self, q: np.ndarray) -> np.ndarray:

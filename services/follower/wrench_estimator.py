@@ -5,7 +5,8 @@
 (De Luca & Mattone, 2003, written with Ṁ q̇ − (C q̇ + g) = Cᵀ q̇ − g). r is a first-order
 low-pass (bandwidth K_O) of the external joint torque τ_ext, with no acceleration and no
 inversion of M. Ṁ q̇ comes from the difference of M between cycles, so one cycle costs a few
-matrix-vector products on top of what the controller already computed. The TCP wrench is
+matrix-vector products on top of what the controller already computed (one compiled
+kernel, `impedance_kernel.momentum_observer_step`). The TCP wrench is
 W = J̄ᵀ τ_ext = Λ J M⁻¹ τ_ext, the dynamically consistent inverse of τ_ext = Jᵀ W.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from services.follower.impedance_kernel import momentum_observer_step
 from services.follower.robot_model import RobotDynamics
 
 
@@ -29,6 +31,16 @@ class MomentumObserver:
         self._p0: np.ndarray | None = None
         self._mass_prev: np.ndarray | None = None
         self._drive_prev: np.ndarray | None = None
+        self._warm_up(n_joints)
+
+    @staticmethod
+    def _warm_up(n: int) -> None:
+        """Compile (or load from numba's cache) the step kernel before the 1 kHz loop."""
+        eye, zeros = np.eye(n), np.zeros(n)
+        momentum_observer_step(
+            eye, eye, zeros, zeros, zeros, zeros, zeros.copy(), zeros, zeros, 1e-3, 1.0, 1e3,
+            np.empty(n), np.empty(n),
+        )  # fmt: skip
 
     def reset(self) -> None:
         self.external_torque[:] = 0.0
@@ -44,18 +56,32 @@ class MomentumObserver:
         (only `applied_torque` must be the torque the robot actually receives).
         """
         mass = dynamics.mass_matrix
-        momentum = np.dot(mass, dynamics.dq)
         if self._p0 is None:
-            self._p0 = momentum
+            self._p0 = np.dot(mass, dynamics.dq)
             self._mass_prev = mass
-        else:
-            # trapezoid-free explicit step: the drive of the previous period
-            self._integral += self.period_s * (self._drive_prev + self.external_torque)
-            self.external_torque = self.gain * (momentum - self._p0 - self._integral)
-        # Ṁ q̇ ≈ (M_k − M_{k−1}) q̇_k / T
-        mass_rate_dq = (momentum - np.dot(self._mass_prev, dynamics.dq)) * self._rate
-        self._drive_prev = applied_torque + mass_rate_dq - dynamics.nonlinear_effects
-        self._mass_prev = mass
+            # Ṁ q̇ is 0 on the first period: no previous M
+            self._drive_prev = applied_torque - dynamics.nonlinear_effects
+            return self.external_torque
+        n = self._integral.shape[0]
+        external, drive = np.empty(n), np.empty(n)
+        # trapezoid-free explicit step: the drive of the previous period
+        momentum_observer_step(
+            mass,
+            self._mass_prev,
+            dynamics.dq,
+            dynamics.nonlinear_effects,
+            np.ascontiguousarray(applied_torque, dtype=float),
+            self._p0,
+            self._integral,
+            self._drive_prev,
+            self.external_torque,
+            float(self.period_s),
+            float(self.gain),
+            float(self._rate),
+            external,
+            drive,
+        )
+        self.external_torque, self._drive_prev, self._mass_prev = external, drive, mass
         return self.external_torque
 
     def tcp_wrench(self, dynamics: RobotDynamics) -> np.ndarray:
