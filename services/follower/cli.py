@@ -14,6 +14,9 @@ from services.site.site_options import (
     transport_from_args,
 )
 
+VF_SOLVERS = ["active-set", "daqp", "quadprog", "osqp"]
+"""services.vf.qp_solver.SOLVERS, default first (spelt out: parsing must not import numba)."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("follower", help="run the follower (robot) site")
@@ -43,7 +46,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "act once an AnatomyModel is published on the session",
     )
     parser.add_argument(
-        "--vf-solver", choices=["daqp", "quadprog", "osqp"], default="daqp", help="QP solver"
+        "--vf-solver",
+        choices=VF_SOLVERS,
+        default=VF_SOLVERS[0],
+        help="QP solver of both fixtures (default: the fastest exact one on this machine)",
     )
     parser.add_argument(
         "--expected-delay",

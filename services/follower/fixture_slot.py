@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from schemas import AnatomyModel, encode
-from services.vf import FixtureGeometry, VFParams, VFResult, VirtualFixtures
+from services.vf import DEFAULT_SOLVER, FixtureGeometry, VFParams, VFResult, VirtualFixtures
 
 log = logging.getLogger("pleura.follower.vf")
 
@@ -58,7 +58,7 @@ class FixtureSlot:
     """Reference filter: fixtures when a model is loaded and VF is on, else pass-through."""
 
     def __init__(
-        self, params: VFParams | None = None, solver: str = "daqp", enabled: bool = True
+        self, params: VFParams | None = None, solver: str = DEFAULT_SOLVER, enabled: bool = True
     ) -> None:
         self.params = params or VFParams()
         self.solver = solver

@@ -29,6 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.vf.params import VFParams
+from services.vf.position_kernel import (
+    apply_inside_policy,
+    gather_rows,
+    keep_most_constraining,
+    tight_rows,
+)
 from services.vf.position_tables import PositionTables
 from services.vf.qp_solver import QPSolver
 from services.vf.triangle_index import TriangleIndex
@@ -60,7 +66,6 @@ class PositionStep:
     failed: bool
 
 
-_ONES3 = np.ones(3)
 _PREFILTER_ABOVE = 128
 """Cells with more candidates than this are first cut down by bounding spheres."""
 _EMPTY_A = np.zeros((0, 3))
@@ -93,7 +98,14 @@ class PositionFixture:
         self._sphere, self._affine, self._cp_affine = tables.sphere, tables.affine, tables.cp
         self._conv7 = tables.convex7
         self._face_rib = tables.face_rib
-        self._ar = np.arange(max(index.max_count, 1))
+        size = max(index.max_count, 1) + 4  # + the inside policy's escape rows
+        self._buf_a = np.zeros((size, 3))
+        self._buf_b = np.zeros(size)
+        self._buf_rib = np.zeros(size, np.int32)
+        self._buf_idx = np.zeros(size, np.int64)
+        self._grid = np.array((*index.origin, 1.0 / index.cell, *index.shape), np.float64)
+        self._voxels = np.array((*interior.origin, 1.0 / interior.voxel, *interior.shape),
+                                np.float64)  # fmt: skip
         self._voxel_exact = interior.voxel * math.sqrt(3.0) / 2.0
         """Farther than this from the surface the voxel map's inside flag is exact."""
         self._clear = max(self._voxel_exact, params.probe_radius_m - params.recovery_depth_m)
@@ -104,64 +116,41 @@ class PositionFixture:
     # ------------------------------------------------------------------------------------
     def rows(self, x: tuple[float, float, float], reach: float | None = None) -> ConstraintRows:
         """Constraint rows at x for the triangles within `reach` (default: the look-up
-        radius): Li et al.'s local approximation, offset by the probe radius.
+        radius): Li et al.'s local approximation, offset by the probe radius (copies)."""
+        rows, _, _ = self._gather(x, self._reach if reach is None else reach, (0.0, 0.0, 0.0))
+        return ConstraintRows(rows.a.copy(), rows.b.copy(), rows.rib.copy(),
+                              rows.signed_distance, rows.outward, rows.nearest_rib)  # fmt: skip
 
-        Vectorised over the candidate triangles with a fixed, small number of numpy calls
-        (each costs about a microsecond whatever the size): one matmul evaluates 16 affine
-        functions per triangle, from which the closest feature of each triangle follows
-        (face, edge j, vertex j); a second matmul gives x − CP for the kept rows.
-        """
-        if reach is None:
-            reach = self._reach
-        ox, oy, oz = self._origin
-        px, py, pz = x[0] - ox, x[1] - oy, x[2] - oz
-        xx = px * px + py * py + pz * pz
-        cand = self._index.query(x[0], x[1], x[2])
-        if cand.shape[0] == 0:
-            return self._far_rows(x)
-        x4 = np.array((px, py, pz, 1.0))
-        if cand.shape[0] > _PREFILTER_ABOVE:  # bounding spheres first (dense meshes)
-            near = cand[(self._sphere.take(cand, axis=0) @ x4) <= -xx]
-        else:
-            near = cand
-        k = near.shape[0]
-        if k == 0:
-            return self._far_rows(x)
-        lt = (self._affine.take(near, axis=0).reshape(-1, 4) @ x4).reshape(k, 16).T.copy()
-        h = lt[3]
-        tau = lt[4:7]
-        face = np.where(np.minimum(np.minimum(lt[0], lt[1]), lt[2]) >= 0.0, h * h - xx, np.inf)
-        edge = np.where(np.abs(tau) < 0.5, lt[13:16] - tau * lt[7:10], np.inf)
-        cands = np.concatenate((face[None], edge, lt[10:13]))  # face, edges, vertices
-        f = cands.argmin(axis=0)
-        d2 = cands[f, self._ar[:k]]  # |x − CP|² − |x|²
-        n7 = near * 7
-        idx = n7 + f
-        conv = self._conv7.take(idx)
-        sel = ((d2 <= reach * reach - xx) & (conv | (h >= 0.0))).nonzero()[0]
-        i0 = int(d2.argmin())
-        d0 = math.sqrt(max(float(d2[i0]) + xx, 0.0))
-        if d0 > reach:
-            return self._far_rows(x)
-        if d0 >= self._clear and self._interior.exit_direction(x[0], x[1], x[2]) is None:
+    def _gather(
+        self, x: tuple[float, float, float], reach: float, step: tuple[float, float, float]
+    ) -> tuple[ConstraintRows, float, float]:
+        """Rows as views of the work buffers (valid until the next call), plus the least
+        slack of `step` over them and their largest b: one compiled pass over the grid
+        cell's triangles (`position_kernel.gather_rows`)."""
+        n, t0, f0, d0, min_slack, max_b, voxel_row = gather_rows(
+            x[0], x[1], x[2], self._grid, self._index.starts, self._index.entries,
+            self._voxels, self._interior.inside_id, self._index.origin, self._sphere,
+            self._affine, self._cp_affine, self._conv7, self._face_rib, reach,
+            self.params.probe_radius_m, _PREFILTER_ABOVE, step[0], step[1], step[2],
+            self._buf_a, self._buf_b, self._buf_rib,
+        )  # fmt: skip
+        if t0 < 0 or d0 > reach:
+            return self._far_rows(voxel_row), math.inf, -math.inf
+        if d0 >= self._clear and voxel_row < 0:
             sd, g, rib0 = d0, (0.0, 0.0, 1.0), 0  # clearly outside: no inside policy needed
         else:
-            sd, g = self._signed((px, py, pz), d0, int(near[i0]), int(f[i0]), x)
-            rib0 = int(self._face_rib[near[i0]])
-        if sel.shape[0] == 0:
-            return ConstraintRows(_EMPTY_A, _EMPTY_B, _EMPTY_I, sd, g, rib0)
-        # Condition 2 rows use the convex feature, Conditions 1 and 3 the face (feature 0).
-        ridx = np.where(conv, idx, n7).take(sel)
-        vec = (self._cp_affine.take(ridx, axis=0).reshape(-1, 4) @ x4).reshape(-1, 3)
-        dist = np.sqrt((vec * vec) @ _ONES3)
-        np.maximum(dist, 1e-12, out=dist)
-        a = vec / dist[:, None]
-        b = self.params.probe_radius_m - dist
-        rib = self._face_rib.take(near.take(sel))
-        if b.shape[0] > self.params.max_rows:  # keep the most constraining rows
-            keep = np.argpartition(-b, self.params.max_rows - 1)[: self.params.max_rows]
-            a, b, rib = a[keep], b[keep], rib[keep]
-        return ConstraintRows(a, b, rib, sd, g, rib0)
+            ox, oy, oz = self._origin
+            sd, g = self._signed((x[0] - ox, x[1] - oy, x[2] - oz), d0, t0, f0, voxel_row)
+            rib0 = int(self._face_rib[t0])
+        if n > self.params.max_rows:  # keep the most constraining rows
+            n = keep_most_constraining(self._buf_a, self._buf_b, self._buf_rib, n,
+                                       self.params.max_rows)  # fmt: skip
+            b = self._buf_b[:n]
+            a = self._buf_a[:n]
+            max_b = float(b.max())
+            min_slack = float((a @ np.array(step) - b).min())
+        rows = ConstraintRows(self._buf_a[:n], self._buf_b[:n], self._buf_rib[:n], sd, g, rib0)
+        return rows, min_slack, max_b
 
     def _signed(
         self,
@@ -169,7 +158,7 @@ class PositionFixture:
         d0: float,
         tri: int,
         feature: int,
-        x: tuple[float, float, float],
+        voxel_row: int,
     ) -> tuple[float, tuple[float, float, float]]:
         """Signed distance and outward direction at the nearest feature. Beyond the voxel
         map's resolution the map answers; closer, the feature's pseudonormal does."""
@@ -179,7 +168,7 @@ class PositionFixture:
         vy = m[4] * px + m[5] * py + m[6] * pz + m[7]
         vz = m[8] * px + m[9] * py + m[10] * pz + m[11]
         if d0 > self._voxel_exact:
-            out = self._interior.exit_direction(x[0], x[1], x[2])
+            out = self._exit(voxel_row)
             sgn = -1.0 if out is not None else 1.0
         else:
             pn = self._topo.pseudonormal(tri if feature == 0 else int(self._feat[tri, feature - 1]))
@@ -190,8 +179,15 @@ class PositionFixture:
             return sgn * d0, (vx * f, vy * f, vz * f)
         return 0.0, out or (0.0, 0.0, 1.0)
 
-    def _far_rows(self, x: tuple[float, float, float]) -> ConstraintRows:
-        g = self._interior.exit_direction(x[0], x[1], x[2])
+    def _exit(self, voxel_row: int) -> tuple[float, float, float] | None:
+        """The voxel map's way out (None: the voxel is outside every tube)."""
+        if voxel_row < 0:
+            return None
+        d = self._interior.exit_dir[voxel_row].tolist()
+        return (d[0], d[1], d[2])
+
+    def _far_rows(self, voxel_row: int) -> ConstraintRows:
+        g = self._exit(voxel_row)
         if g is None:
             return ConstraintRows(_EMPTY_A, _EMPTY_B, _EMPTY_I, math.inf, (0.0, 0.0, 1.0), 0)
         return ConstraintRows(_EMPTY_A, _EMPTY_B, _EMPTY_I, -math.inf, g, 0)
@@ -219,27 +215,28 @@ class PositionFixture:
         if nd > s:
             f = s / nd
             dx, dy, dz = dx * f, dy * f, dz * f
-        rows = self.rows(x, prm.probe_radius_m + s + prm.lookup_margin_m)
+        rows, min_slack, max_b = self._gather(x, prm.probe_radius_m + s + prm.lookup_margin_m,
+                                              (dx, dy, dz))  # fmt: skip
         a, b, ribs = rows.a, rows.b, rows.rib
         inside = rows.signed_distance < prm.probe_radius_m - prm.recovery_depth_m
         if inside:  # only motion that reduces the penetration of this tube
-            ok = (b <= 0.0) & (ribs != rows.nearest_rib)
             deep = math.isinf(rows.signed_distance)
-            cone = escape_cone(rows.outward, prm.escape_cone_deep_rad if deep
-                               else prm.escape_cone_rad)  # fmt: skip
-            a = np.concatenate([a[ok], cone])
-            b = np.concatenate([b[ok], _ZERO4])
-            ribs = np.concatenate([ribs[ok], np.full(4, rows.nearest_rib, np.int32)])
+            g = rows.outward
+            m, min_slack, max_b = apply_inside_policy(
+                self._buf_a, self._buf_b, self._buf_rib, b.shape[0], rows.nearest_rib,
+                g[0], g[1], g[2], prm.escape_cone_deep_rad if deep else prm.escape_cone_rad,
+                dx, dy, dz,
+            )  # fmt: skip
+            a, b, ribs = self._buf_a[:m], self._buf_b[:m], self._buf_rib[:m]
         m = b.shape[0]
         if m == 0:
             return self._accept((x[0] + dx, x[1] + dy, x[2] + dz), False, (), False, 0)
-        step = np.array((dx, dy, dz))
-        slack = a @ step - b
-        if slack[slack.argmin()] >= -1e-12:  # the wanted step is feasible: no QP
+        if min_slack >= -1e-12:  # the wanted step is feasible: no QP
             return self._accept((x[0] + dx, x[1] + dy, x[2] + dz), inside, (), inside, m)
-        bound = max(s, float(b[b.argmax()]))
+        bound = max(s, max_b)
         bm = b * _MM
-        z = self.solver.solve(step * _MM, a, bm, bound * _MM * (1.0 + 1e-9))
+        z = self.solver.solve(np.array((dx * _MM, dy * _MM, dz * _MM)), a, bm,
+                              bound * _MM * (1.0 + 1e-9))  # fmt: skip
         if z is None:
             return self._fail(inside, m)
         zl = z.tolist()
@@ -247,9 +244,8 @@ class PositionFixture:
         n = math.sqrt(zx * zx + zy * zy + zz * zz)
         if not n <= self._reach - prm.probe_radius_m:  # NaN, or past the look-up sphere
             return self._fail(inside, m)
-        rl = ribs.tolist()
-        act = tuple(sorted({rl[i] for i, v in enumerate((a @ z - bm).tolist()) if v <= 1e-6}
-                           - {0}))  # fmt: skip
+        k = tight_rows(a, bm, m, zl[0], zl[1], zl[2], 1e-6, self._buf_idx)
+        act = tuple(sorted(set(ribs.take(self._buf_idx[:k]).tolist()) - {0}))
         if inside and rows.nearest_rib and rows.nearest_rib not in act:
             act = tuple(sorted((*act, rows.nearest_rib)))
         return self._accept((x[0] + zx, x[1] + zy, x[2] + zz), True, act, inside, m)
@@ -271,31 +267,3 @@ class PositionFixture:
         self.was_active = True
         assert self.x is not None
         return PositionStep(self.x, True, (), inside, m, True)
-
-
-_ZERO4 = np.zeros(4)
-
-
-def escape_cone(g: tuple[float, float, float], beta: float) -> np.ndarray:
-    """Four rows m·Δx ≥ 0 whose intersection is the pyramid of steps within 90° − beta of
-    the outward direction g: every allowed step reduces the penetration to first order by
-    at least sin(beta)·|Δx|, enough to beat the second-order deepening of sliding along the
-    inside of a convex tube; Δx = 0 stays allowed, so nothing moves unless the operator
-    does."""
-    gx, gy, gz = g
-    if abs(gx) < 0.9:
-        tx, ty, tz = 0.0, gz, -gy  # g × e_x
-    else:
-        tx, ty, tz = -gz, 0.0, gx  # g × e_y
-    n = math.sqrt(tx * tx + ty * ty + tz * tz)
-    tx, ty, tz = tx / n, ty / n, tz / n
-    ux, uy, uz = gy * tz - gz * ty, gz * tx - gx * tz, gx * ty - gy * tx
-    c, s = math.cos(beta), math.sin(beta)
-    return np.array(
-        [
-            (c * gx - s * tx, c * gy - s * ty, c * gz - s * tz),
-            (c * gx + s * tx, c * gy + s * ty, c * gz + s * tz),
-            (c * gx - s * ux, c * gy - s * uy, c * gz - s * uz),
-            (c * gx + s * ux, c * gy + s * uy, c * gz + s * uz),
-        ]
-    )

@@ -1,4 +1,4 @@
-"""The small QP both fixtures solve, behind one interface, with three exact back ends.
+"""The small QP both fixtures solve, behind one interface, with four exact back ends.
 
 Problem (unit Hessian, as in both fixtures):  min ½‖z − target‖²  s.t.  A z ≥ b,  |z_j| ≤ bound.
 The fixtures scale their variables to order one (mm, mrad) before calling, so absolute
@@ -8,6 +8,7 @@ fixture then holds its last constrained pose and counts the failure.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -23,6 +24,29 @@ class QPSolver(Protocol):
     def solve(
         self, target: np.ndarray, a: np.ndarray, b: np.ndarray, bound: float
     ) -> np.ndarray | None: ...
+
+
+class ActiveSetSolver:
+    """pleura's compiled dual active-set method (`active_set_qp.solve_qp3`)."""
+
+    name = "active-set"
+
+    def __init__(self, max_rows: int = 32) -> None:
+        from services.vf.active_set_qp import solve_qp3, warm_up
+
+        warm_up()
+        self._solve = solve_qp3
+        self._max_rows = max_rows
+        self._out = np.zeros(3)
+
+    def solve(
+        self, target: np.ndarray, a: np.ndarray, b: np.ndarray, bound: float
+    ) -> np.ndarray | None:
+        m = a.shape[0]
+        if m > self._max_rows or self._solve(target, a, b, m, bound, self._out) < 0:
+            return None
+        z = self._out.copy()
+        return z if math.isfinite(z[0] + z[1] + z[2]) else None
 
 
 class DaqpSolver:
@@ -146,9 +170,16 @@ class OsqpSolver:
         return np.array(r.x)
 
 
-SOLVERS = {"daqp": DaqpSolver, "quadprog": QuadprogSolver, "osqp": OsqpSolver}
-DEFAULT_SOLVER = "daqp"
-"""Fastest exact back end in `services.bench.vf` on this machine (see the report there)."""
+SOLVERS = {
+    "active-set": ActiveSetSolver,
+    "daqp": DaqpSolver,
+    "quadprog": QuadprogSolver,
+    "osqp": OsqpSolver,
+}
+DEFAULT_SOLVER = "active-set"
+"""Fastest exact back end in `services.bench.vf` on this machine (see the README's table):
+the compiled dual active-set method, about 3 µs a call against DAQP's 15 µs through its
+Python wrapper (the solve itself is similar; the wrapper's argument handling is not)."""
 
 
 def make_solver(name: str = DEFAULT_SOLVER, max_rows: int = 32) -> QPSolver:

@@ -18,7 +18,7 @@ import schemas
 from services.vf.cues import cue_wrench, vibrotactile_force
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
-from services.vf.qp_solver import make_solver
+from services.vf.qp_solver import SOLVERS, make_solver
 from services.vf.synthetic_anatomy import synthetic_model
 from services.vf.triangle_index import TriangleIndex
 from services.vf.tube_interior import TubeInterior
@@ -84,7 +84,7 @@ def test_qp_matches_brute_force_and_every_solver(seed, s, phi, gap, d):
     step = np.array(d) * 0.16  # mm
     bound = max(0.16, float(rows.b.max()) * 1000)
     ref = brute_force_qp(step, rows.a, rows.b * 1000, bound)
-    for name in ("daqp", "quadprog", "osqp"):
+    for name in SOLVERS:
         z = make_solver(name).solve(step, rows.a, rows.b * 1000, bound)
         if ref is None:
             assert z is None
@@ -93,10 +93,29 @@ def test_qp_matches_brute_force_and_every_solver(seed, s, phi, gap, d):
             assert np.abs(z - ref).max() / 1000 < 1e-6  # metres
 
 
+@settings(SETTINGS, max_examples=60)
+@given(seed=st.integers(0, 2**31 - 1), m=st.integers(1, 12), feasible=st.booleans())
+def test_active_set_solver_matches_brute_force_on_random_qps(seed, m, feasible):
+    """Random polytopes (often infeasible ones too), not only fixture rows: the compiled
+    dual active-set method against the exhaustive active-set enumeration."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(m, 3))
+    a /= np.linalg.norm(a, axis=1)[:, None]
+    inner = rng.normal(size=3) * 0.5
+    b = a @ inner - (rng.uniform(0.0, 1.0, m) if feasible else -rng.uniform(0.0, 1.0, m))
+    target = rng.normal(size=3) * 2.0
+    ref = brute_force_qp(target, a, b, 3.0)
+    z = make_solver("active-set").solve(target, a, b, 3.0)
+    if ref is None:
+        assert z is None
+    else:
+        assert z is not None and np.abs(z - ref).max() < 1e-7
+
+
 def test_infeasible_qp_holds_and_counts():
     a = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
     b = np.array([0.1, 0.1])  # z ≥ 0.1 and z ≤ −0.1
-    for name in ("daqp", "quadprog", "osqp"):
+    for name in SOLVERS:
         assert make_solver(name).solve(np.zeros(3), a, b, 1.0) is None
 
 
@@ -294,3 +313,10 @@ def test_failed_solve_holds_the_last_constrained_pose_and_is_counted(geometry, m
         # a feasible wanted step still moves, so the probe never gets into the rib
         assert r.position[1] - c[1] > model.tubes[2].minor_axis_m / 2
     assert fails > 0 and r.failed_solves >= fails
+
+
+def test_follower_cli_offers_every_solver_default_first() -> None:
+    from services.follower.cli import VF_SOLVERS
+    from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS
+
+    assert set(VF_SOLVERS) == set(SOLVERS) and VF_SOLVERS[0] == DEFAULT_SOLVER
