@@ -8,7 +8,7 @@ TORCH_PIN := torch==2.13.0
 EXTRAS := sim,vf,anatomy,gui,dev
 DEMO_ARGS ?=
 
-.PHONY: demo test bench lint system-deps clean
+.PHONY: demo test bench lint system-deps clean kernels
 
 $(STAMP): pyproject.toml Makefile
 	@$(MAKE) --no-print-directory system-deps
@@ -36,14 +36,18 @@ system-deps:
 		fi; \
 	fi
 
-demo: $(STAMP)
+# numba's cache of the compiled 1 kHz kernels (seconds cold, instant once cached).
+kernels: $(STAMP)
+	$(BIN)/python -m services.kernels
+
+demo: kernels
 	$(BIN)/pleura demo $(DEMO_ARGS)
 
-test: $(STAMP)
+test: kernels
 	$(BIN)/ruff check .
 	PLEURA_VALIDATE_SEND=1 $(BIN)/pytest -q
 
-bench: $(STAMP)
+bench: kernels
 	@for b in wire record latency follower vf fit us teleop; do \
 		echo "== pleura bench $$b"; $(BIN)/pleura bench $$b || exit 1; \
 	done

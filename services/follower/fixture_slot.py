@@ -23,7 +23,14 @@ from typing import Any
 import numpy as np
 
 from schemas import AnatomyModel, encode
-from services.vf import DEFAULT_SOLVER, FixtureGeometry, VFParams, VFResult, VirtualFixtures
+from services.vf import (
+    DEFAULT_SOLVER,
+    FixtureGeometry,
+    VFParams,
+    VFResult,
+    VirtualFixtures,
+    warm_up,
+)
 
 log = logging.getLogger("pleura.follower.vf")
 
@@ -63,6 +70,7 @@ class FixtureSlot:
         self.params = params or VFParams()
         self.solver = solver
         self.enabled = enabled
+        warm_up()  # the kernels compile now, not in the cycle that swaps the first model in
         self.fixtures: VirtualFixtures | None = None
         self.last: VFResult | None = None
         self.model_id = ""

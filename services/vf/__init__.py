@@ -18,6 +18,16 @@ from services.vf.params import VFParams
 from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS, QPSolver, make_solver
 from services.vf.virtual_fixtures import VFResult, VirtualFixtures
 
+
+def warm_up() -> None:
+    """Compile, or load from numba's on-disk cache, every kernel a fixture cycle calls:
+    before a 1 kHz loop starts, never at its first model (a compile takes seconds)."""
+    from services.vf import active_set_qp, position_kernel
+
+    position_kernel.warm_up()
+    active_set_qp.warm_up()
+
+
 __all__ = [
     "DEFAULT_SOLVER",
     "SOLVERS",
@@ -30,4 +40,5 @@ __all__ = [
     "make_solver",
     "orientation_torque",
     "vibrotactile_force",
+    "warm_up",
 ]

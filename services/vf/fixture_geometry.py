@@ -117,9 +117,11 @@ class FixtureGeometry:
         100 MB geometry loads in milliseconds and pages in as the fixtures touch it, which is
         what lets a 1 kHz loop's process take a new model without a stall."""
         directory = Path(directory)
-        mode = "r" if mmap else None
+        mode = "c" if mmap else None
         # np.asarray: a plain ndarray view of the mapping; indexing a np.memmap builds a
-        # memmap object each time, a measured few per cent of a follower cycle.
+        # memmap object each time, a measured few per cent of a follower cycle. Mapped
+        # copy-on-write ("c", nothing is ever written) so the arrays are writable: to the
+        # compiled kernels a read-only array is another type, compiled at its first cycle.
         return cls._from_arrays(
             lambda key: np.asarray(
                 np.load(directory / f"{key}.npy", mmap_mode=mode, allow_pickle=False)
