@@ -75,7 +75,10 @@ class ApproachLimiter:
         if skin_normal is None:
             max_norm = approach_step
         else:
-            nx, ny, nz = (float(v) for v in skin_normal)
+            if isinstance(skin_normal, np.ndarray):
+                nx, ny, nz = skin_normal.tolist()  # ~10× cheaper than iterating the array
+            else:
+                nx, ny, nz = (float(v) for v in skin_normal)
             inward = -(dx * nx + dy * ny + dz * nz)  # > 0: toward the skin
             if inward > approach_step:
                 excess = inward - approach_step

@@ -24,10 +24,11 @@ from services.follower.impedance_controller import (
     ControlOutput,
     ImpedanceParameters,
 )
+from services.follower.impedance_kernel import quat_to_rotation
 from services.follower.reference_validation import ReferenceValidator
 from services.follower.robot_interface import RobotInterface
 from services.follower.robot_model import RobotDynamics, RobotModel
-from services.follower.rotations import Quaternion, matrix_to_quat, quat_to_matrix
+from services.follower.rotations import Quaternion, matrix_to_quat
 from services.follower.safety_gate import SafetyConfig, SafetyGate, Transition
 from services.follower.wrench_estimator import MomentumObserver
 
@@ -135,6 +136,7 @@ class FollowerCore:
         state = robot.read_state()
         position, rotation = self.model.tcp_pose(state.q)
         orientation = matrix_to_quat(rotation)
+        quat_to_rotation(*orientation, np.empty((3, 3)))  # compile/load before the loop
         self.gate = SafetyGate(position, orientation, self.config.safety, follower_epoch)
         self.validator = ReferenceValidator(position, orientation, self.config.safety.reference)
         self.limiter = ApproachLimiter(
@@ -169,9 +171,7 @@ class FollowerCore:
         # limiter can cut a corner of the path they found around a rib.
         distance = 0.0 if self.skin_distance is None else self.skin_distance(dynamics.tcp_position)
         normal = None if self.skin_normal is None else self.skin_normal(dynamics.tcp_position)
-        limited_p, limited_q = self.limiter.step(
-            np.array(gate.position), gate.orientation, distance, normal
-        )
+        limited_p, limited_q = self.limiter.step(gate.position, gate.orientation, distance, normal)
         filtered_p, filtered_q = self.reference_filter(
             np.asarray(limited_p, dtype=float), limited_q, dynamics, now_ns
         )
@@ -182,7 +182,9 @@ class FollowerCore:
             transitions = [*transitions, self.gate.fault(now_ns, reason)]
             self._rejections_in_a_row = 0
         position, orientation = check.position, check.orientation
-        control = self.controller.compute(dynamics, position, quat_to_matrix(orientation))
+        reference_rotation = np.empty((3, 3))  # quat_to_matrix, compiled: ~1 µs instead of 5
+        quat_to_rotation(*orientation, reference_rotation)
+        control = self.controller.compute(dynamics, position, reference_rotation)
         self.observer.update(dynamics, control.torque)
         estimated = self.observer.tcp_wrench(dynamics)
         self.robot.command_torque(control.torque)

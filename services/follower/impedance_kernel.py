@@ -66,6 +66,9 @@ def task_space_terms(
     jac: np.ndarray,
     dq: np.ndarray,
     singularity_damping: float,
+    placement: np.ndarray,
+    tcp_position: np.ndarray,
+    tcp_rotation: np.ndarray,
     chol_m_inv: np.ndarray,
     chol: np.ndarray,
     sqrt_lambda: np.ndarray,
@@ -73,7 +76,8 @@ def task_space_terms(
     jbar_t: np.ndarray,
     twist: np.ndarray,
 ) -> int:
-    """Fills Lm⁻¹, L, B = L⁻ᵀ, Λ, J̄ᵀ = Λ J M⁻¹ and J q̇ from M and J; returns the status.
+    """Fills Lm⁻¹, L, B = L⁻ᵀ, Λ, J̄ᵀ = Λ J M⁻¹ and J q̇ from M and J, and the TCP position
+    and rotation from its 4×4 placement; returns the status.
 
     M = Lm Lmᵀ; X = Lm⁻¹ Jᵀ; J M⁻¹ Jᵀ + δI = XᵀX + δI = L Lᵀ; Λ = L⁻ᵀ L⁻¹;
     J̄ᵀ = Λ Xᵀ Lm⁻¹. The outputs are passed in (e.g. `np.empty`): handing new arrays back
@@ -81,6 +85,10 @@ def task_space_terms(
     meaningless)."""
     n = mass.shape[0]
     m = jac.shape[0]
+    for i in range(3):
+        tcp_position[i] = placement[i, 3]
+        for j in range(3):
+            tcp_rotation[i, j] = placement[i, j]
     chol_m = np.zeros((n, n))
     chol_inv = np.zeros((m, m))
     chol_m_inv[:] = 0.0
@@ -333,11 +341,14 @@ def momentum_observer_step(
     period: float,
     gain: float,
     rate: float,
+    jacobian_bar_t: np.ndarray,
     external: np.ndarray,
     drive: np.ndarray,
+    wrench: np.ndarray,
 ) -> None:
     """One step of `MomentumObserver` after its first: integral += T (drive_prev + r_prev)
-    (in place), r = K_O (M q̇ − p₀ − integral), drive = τ + (M − M_prev) q̇ / T − (C q̇ + g)."""
+    (in place), r = K_O (M q̇ − p₀ − integral), drive = τ + (M − M_prev) q̇ / T − (C q̇ + g),
+    and the TCP wrench J̄ᵀ r."""
     n = dq.shape[0]
     for i in range(n):
         momentum = 0.0
@@ -348,3 +359,23 @@ def momentum_observer_step(
         integral[i] += period * (drive_prev[i] + external_prev[i])
         external[i] = gain * (momentum - p0[i] - integral[i])
         drive[i] = applied_torque[i] + (momentum - momentum_prev) * rate - nonlinear_effects[i]
+    for a in range(wrench.shape[0]):
+        s = 0.0
+        for j in range(n):
+            s += jacobian_bar_t[a, j] * external[j]
+        wrench[a] = s
+
+
+@njit(cache=True)
+def quat_to_rotation(w: float, x: float, y: float, z: float, out: np.ndarray) -> None:
+    """`rotations.quat_to_matrix` into `out` (same operations, same rounding): building a
+    3×3 array from nine Python floats costs ~4 µs."""
+    out[0, 0] = 1 - 2 * (y * y + z * z)
+    out[0, 1] = 2 * (x * y - w * z)
+    out[0, 2] = 2 * (x * z + w * y)
+    out[1, 0] = 2 * (x * y + w * z)
+    out[1, 1] = 1 - 2 * (x * x + z * z)
+    out[1, 2] = 2 * (y * z - w * x)
+    out[2, 0] = 2 * (x * z - w * y)
+    out[2, 1] = 2 * (y * z + w * x)
+    out[2, 2] = 1 - 2 * (x * x + y * y)

@@ -72,6 +72,8 @@ class RobotModel:
         self.tau_limit = np.array(self.model.effortLimit, dtype=float)
         self._eye6 = np.eye(6)
         self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._tcp_placement = self.data.oMf[self.tcp_frame_id]
+        """A reference into Data (updated in place by the kinematics), not a copy."""
         self.compute(self.q_middle, np.zeros(self.n_joints))  # warm-up: compile/load kernel
 
     def compute(self, q: np.ndarray, dq: np.ndarray) -> RobotDynamics:
@@ -92,6 +94,7 @@ class RobotModel:
         mass = pin.crba(model, data, q)
         nle = pin.nonLinearEffects(model, data, q, dq)
         n, empty = self.n_joints, np.empty
+        position, rotation = empty(3), empty((3, 3))
         chol_m_inv, chol, sqrt_lambda = empty((n, n)), empty((6, 6)), empty((6, 6))
         task_inertia, jbar_t, twist = empty((6, 6)), empty((6, n)), empty(6)
         status = task_space_terms(
@@ -99,6 +102,9 @@ class RobotModel:
             jac,
             dq,
             self.singularity_damping,
+            self._tcp_placement.homogeneous,  # one conversion instead of two
+            position,
+            rotation,
             chol_m_inv,
             chol,
             sqrt_lambda,
@@ -110,7 +116,6 @@ class RobotModel:
             raise np.linalg.LinAlgError("mass matrix is not positive definite")
         if status == TASK_NOT_PD:
             raise np.linalg.LinAlgError("J M⁻¹ Jᵀ is not positive definite")
-        placement = data.oMf[self.tcp_frame_id]
         return RobotDynamics(
             q,
             dq,
@@ -118,8 +123,8 @@ class RobotModel:
             chol_m_inv,
             nle,
             jac,
-            placement.translation.copy(),
-            placement.rotation.copy(),
+            position,
+            rotation,
             twist,
             task_inertia,
             sqrt_lambda,

@@ -31,6 +31,9 @@ class MomentumObserver:
         self._p0: np.ndarray | None = None
         self._mass_prev: np.ndarray | None = None
         self._drive_prev: np.ndarray | None = None
+        self._wrench: np.ndarray | None = None
+        self._wrench_dynamics: RobotDynamics | None = None
+        """The kernel computes the TCP wrench with τ_ext; `tcp_wrench` hands it out once."""
         self._warm_up(n_joints)
 
     @staticmethod
@@ -39,7 +42,7 @@ class MomentumObserver:
         eye, zeros = np.eye(n), np.zeros(n)
         momentum_observer_step(
             eye, eye, zeros, zeros, zeros, zeros, zeros.copy(), zeros, zeros, 1e-3, 1.0, 1e3,
-            np.empty(n), np.empty(n),
+            np.zeros((6, n)), np.empty(n), np.empty(n), np.empty(6),
         )  # fmt: skip
 
     def reset(self) -> None:
@@ -48,6 +51,7 @@ class MomentumObserver:
         self._p0 = None
         self._mass_prev = None
         self._drive_prev = None
+        self._wrench_dynamics = None
 
     def update(self, dynamics: RobotDynamics, applied_torque: np.ndarray) -> np.ndarray:
         """Advance one period; `applied_torque` is what acts over the coming period.
@@ -56,6 +60,7 @@ class MomentumObserver:
         (only `applied_torque` must be the torque the robot actually receives).
         """
         mass = dynamics.mass_matrix
+        self._wrench_dynamics = None
         if self._p0 is None:
             self._p0 = np.dot(mass, dynamics.dq)
             self._mass_prev = mass
@@ -63,7 +68,7 @@ class MomentumObserver:
             self._drive_prev = applied_torque - dynamics.nonlinear_effects
             return self.external_torque
         n = self._integral.shape[0]
-        external, drive = np.empty(n), np.empty(n)
+        external, drive, wrench = np.empty(n), np.empty(n), np.empty(6)
         # trapezoid-free explicit step: the drive of the previous period
         momentum_observer_step(
             mass,
@@ -78,12 +83,18 @@ class MomentumObserver:
             float(self.period_s),
             float(self.gain),
             float(self._rate),
+            dynamics.jacobian_bar_t,
             external,
             drive,
+            wrench,
         )
         self.external_torque, self._drive_prev, self._mass_prev = external, drive, mass
+        self._wrench, self._wrench_dynamics = wrench, dynamics
         return self.external_torque
 
     def tcp_wrench(self, dynamics: RobotDynamics) -> np.ndarray:
         """External wrench at the TCP, base frame: Λ J M⁻¹ τ_ext."""
+        if dynamics is self._wrench_dynamics:  # computed by `update` with this τ_ext
+            self._wrench_dynamics = None
+            return self._wrench  # type: ignore[return-value]
         return np.dot(dynamics.jacobian_bar_t, self.external_torque)

@@ -113,19 +113,19 @@ def test_task_space_terms_match_lapack(model: RobotModel, states):
 
 def test_not_positive_definite_raises():
     status = impedance_kernel.task_space_terms(
-        -np.eye(7), np.eye(6, 7), np.zeros(7), 0.0, *_outputs()
+        -np.eye(7), np.eye(6, 7), np.zeros(7), 0.0, np.eye(4), *_outputs()
     )
     assert status == impedance_kernel.MASS_NOT_PD
     status = impedance_kernel.task_space_terms(
-        np.eye(7), np.zeros((6, 7)), np.zeros(7), 0.0, *_outputs()
+        np.eye(7), np.zeros((6, 7)), np.zeros(7), 0.0, np.eye(4), *_outputs()
     )
     assert status == impedance_kernel.TASK_NOT_PD
 
 
 def _outputs() -> tuple[np.ndarray, ...]:
     return (
-        np.empty((7, 7)), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)),
-        np.empty((6, 7)), np.empty(6),
+        np.empty(3), np.empty((3, 3)), np.empty((7, 7)), np.empty((6, 6)), np.empty((6, 6)),
+        np.empty((6, 6)), np.empty((6, 7)), np.empty(6),
     )  # fmt: skip
 
 
@@ -171,6 +171,7 @@ def test_control_law_matches_numpy(model: RobotModel, states, parameters):
     ],
 )
 def test_log3_is_pinocchios(rotation_vector):
+    """Also near 0 and π, where Pinocchio switches to a series and to the diagonal."""
     rotation = np.ascontiguousarray(pin.exp3(np.array(rotation_vector)))
     close(impedance_kernel.log3(rotation), pin.log3(rotation))
 
@@ -208,5 +209,16 @@ def test_one_compiled_specialisation_per_kernel(model: RobotModel, sim):
         impedance_kernel.task_space_terms,
         impedance_kernel.impedance_law,
         impedance_kernel.momentum_observer_step,
+        impedance_kernel.quat_to_rotation,
     ):
         assert len(kernel.signatures) == 1, kernel.signatures
+
+
+def test_quat_to_rotation_is_quat_to_matrix():
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        quat = rng.normal(size=4)
+        quat = tuple((quat / np.linalg.norm(quat)).tolist())
+        out = np.empty((3, 3))
+        impedance_kernel.quat_to_rotation(*quat, out)
+        np.testing.assert_array_equal(out, quat_to_matrix(quat))
