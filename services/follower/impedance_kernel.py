@@ -379,3 +379,16 @@ def quat_to_rotation(w: float, x: float, y: float, z: float, out: np.ndarray) ->
     out[2, 0] = 2 * (x * z - w * y)
     out[2, 1] = 2 * (y * z + w * x)
     out[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+def warm_up() -> None:
+    """Compile or load every kernel of this module with the types of the 1 kHz loop
+    (`python -m services.kernels` fills numba's cache with it after installing)."""
+    from services.follower.impedance_controller import CartesianImpedanceController
+    from services.follower.robot_model import RobotModel
+    from services.follower.wrench_estimator import MomentumObserver
+
+    model = RobotModel()  # task_space_terms
+    CartesianImpedanceController.for_model(model)  # impedance_law
+    MomentumObserver(model.n_joints)  # momentum_observer_step
+    quat_to_rotation(1.0, 0.0, 0.0, 0.0, np.empty((3, 3)))
