@@ -141,7 +141,7 @@ class CartesianImpedanceController:
     ) -> ControlOutput:
         """Joint torques for one cycle. `reference_twist` (base frame, [v; ω]) defaults to 0.
 
-        The law runs in one compiled kernel (`impedance_kernel.impedance_law`, ~12 µs; as
+        The law runs in one compiled kernel (`impedance_kernel.impedance_law`, ~10 µs; as
         numpy calls it cost ~70 µs of call overhead): D is never formed, D ẋ̃ is applied as
         2ξ (B V √W)(B V)ᵀ ẋ̃, and Jᵀ is applied once to F − Λ J M⁻¹ τ₀.
         The null-space target is read at construction (`set_nullspace_target` to change).

@@ -3,8 +3,9 @@
 Same mathematics as the numpy formulation (see `robot_model` and `impedance_controller`
 for what each term means), written as explicit loops over the 7 joints and 6 task
 coordinates: on these sizes every numpy or LAPACK wrapper call costs 1–20 µs of Python
-overhead, while the arithmetic itself is well under a microsecond. Only the symmetric
-eigen-decomposition goes through LAPACK (numba's `np.linalg.eigh`).
+overhead, while the arithmetic itself is well under a microsecond. The 6×6 symmetric
+eigen-decomposition is a Jacobi iteration here too: numba's `np.linalg.eigh` (LAPACK) costs
+~10 µs more per cycle in the loop, where its code and workspace are out of cache.
 
 The kernels take C-contiguous float64 arrays and Python floats, so that one compiled
 specialisation serves every caller; `cache=True` keeps the machine code across processes
@@ -202,6 +203,53 @@ def log3(r: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _symmetric_eigen(a: np.ndarray, w: np.ndarray, v: np.ndarray) -> None:
+    """Eigenvalues w and eigenvectors v (columns) of symmetric `a` by cyclic Jacobi
+    rotations (a is overwritten); to rounding, as LAPACK's but with no call, copy or
+    workspace: on a 6×6 it converges in 4–5 sweeps."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            v[i, j] = 1.0 if i == j else 0.0
+    for _ in range(30):
+        off = 0.0
+        diag = 0.0
+        for p in range(n):
+            diag += a[p, p] * a[p, p]
+            for q in range(p + 1, n):
+                off += a[p, q] * a[p, q]
+        if off <= 1e-36 * diag:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = a[p, q]
+                if apq == 0.0:
+                    continue
+                # rotation in the (p, q) plane that zeroes a[p, q]: t = tan φ, the smaller
+                # root of t² + 2θt − 1 = 0 with θ = cot 2φ = (a_qq − a_pp) / (2 a_pq)
+                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):
+                    akp, akq = a[k, p], a[k, q]
+                    a[k, p] = c * akp - s * akq
+                    a[k, q] = s * akp + c * akq
+                for k in range(n):
+                    apk, aqk = a[p, k], a[q, k]
+                    a[p, k] = c * apk - s * aqk
+                    a[q, k] = s * apk + c * aqk
+                for k in range(n):
+                    vkp, vkq = v[k, p], v[k, q]
+                    v[k, p] = c * vkp - s * vkq
+                    v[k, q] = s * vkp + c * vkq
+    for i in range(n):
+        w[i] = a[i, i]
+
+
+@njit(cache=True)
 def _limit_force(wrench: np.ndarray, rotation: np.ndarray, limit: float, tool: bool) -> bool:
     """Clip each of fx, fy, fz to ±limit, in the base frame or (tool) in Rᵀ f."""
     if not tool:
@@ -279,7 +327,8 @@ def impedance_law(
                 s += c * c * task_inertia_inv_chol[i, a] * task_inertia_inv_chol[i, b]
             scaled_sq[a, b] = s
             scaled_sq[b, a] = s
-    w, v = np.linalg.eigh(scaled_sq)
+    w, v = np.empty(m), np.empty((m, m))
+    _symmetric_eigen(scaled_sq, w, v)
     bv = np.empty((m, m))
     for i in range(m):
         for j in range(m):

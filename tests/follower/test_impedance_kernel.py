@@ -222,3 +222,25 @@ def test_quat_to_rotation_is_quat_to_matrix():
         out = np.empty((3, 3))
         impedance_kernel.quat_to_rotation(*quat, out)
         np.testing.assert_array_equal(out, quat_to_matrix(quat))
+
+
+@pytest.mark.parametrize("case", ["random", "repeated", "zero_rows", "diagonal"])
+def test_symmetric_eigen_decomposes(case):
+    """v diag(w) vᵀ = a with v orthonormal, eigenvalues as LAPACK's, also for repeated
+    eigenvalues and the zero rows of a zero stiffness."""
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(6, 6))
+    a = x @ x.T
+    if case == "repeated":
+        q, _ = np.linalg.qr(x)
+        a = q @ np.diag([1.0, 1.0, 1.0, 5.0, 5.0, 1e-3]) @ q.T
+    elif case == "zero_rows":
+        a[3:, :] = 0.0
+        a[:, 3:] = 0.0
+    elif case == "diagonal":
+        a = np.diag([3.0, 1.0, 2.0, 0.0, 7.0, 7.0])
+    w, v = np.empty(6), np.empty((6, 6))
+    impedance_kernel._symmetric_eigen(a.copy(), w, v)
+    close(v @ np.diag(w) @ v.T, a)
+    close(v.T @ v, np.eye(6))
+    close(np.sort(w), np.linalg.eigvalsh(a))
