@@ -430,6 +430,42 @@ def quat_to_rotation(w: float, x: float, y: float, z: float, out: np.ndarray) ->
     out[2, 2] = 1 - 2 * (x * x + y * y)
 
 
+@njit(cache=True)
+def flange_wrench_at_tcp(
+    sensordata: np.ndarray,
+    force_adr: int,
+    torque_adr: int,
+    flange_rotation: np.ndarray,
+    flange_position: np.ndarray,
+    tcp_position: np.ndarray,
+    tool_com: np.ndarray,
+    weight: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """`SimRobot.flange_wrench_at_tcp`'s balance of the tool (same operations):
+    f = −f_s − m g, m_tcp = −t_s − (p_s − p_tcp) × f_s − (c − p_tcp) × m g, with the sensor
+    readings rotated to the base frame by the row-major 3×3 `flange_rotation`."""
+    r = flange_rotation
+    fa, fb, fc = sensordata[force_adr], sensordata[force_adr + 1], sensordata[force_adr + 2]
+    ta, tb, tc = sensordata[torque_adr], sensordata[torque_adr + 1], sensordata[torque_adr + 2]
+    fx = r[0] * fa + r[1] * fb + r[2] * fc
+    fy = r[3] * fa + r[4] * fb + r[5] * fc
+    fz = r[6] * fa + r[7] * fb + r[8] * fc
+    tx = r[0] * ta + r[1] * tb + r[2] * tc
+    ty = r[3] * ta + r[4] * tb + r[5] * tc
+    tz = r[6] * ta + r[7] * tb + r[8] * tc
+    px, py, pz = tcp_position[0], tcp_position[1], tcp_position[2]
+    ax, ay, az = flange_position[0] - px, flange_position[1] - py, flange_position[2] - pz
+    bx, by, bz = tool_com[0] - px, tool_com[1] - py, tool_com[2] - pz
+    wx, wy, wz = weight[0], weight[1], weight[2]
+    out[0] = -fx - wx
+    out[1] = -fy - wy
+    out[2] = -fz - wz
+    out[3] = -tx - (ay * fz - az * fy) - (by * wz - bz * wy)
+    out[4] = -ty - (az * fx - ax * fz) - (bz * wx - bx * wz)
+    out[5] = -tz - (ax * fy - ay * fx) - (bx * wy - by * wx)
+
+
 def warm_up() -> None:
     """Compile or load every kernel of this module with the types of the 1 kHz loop
     (`python -m services.kernels` fills numba's cache with it after installing)."""
@@ -441,3 +477,7 @@ def warm_up() -> None:
     CartesianImpedanceController.for_model(model)  # impedance_law
     MomentumObserver(model.n_joints)  # momentum_observer_step
     quat_to_rotation(1.0, 0.0, 0.0, 0.0, np.empty((3, 3)))
+    zeros3 = np.zeros(3)
+    flange_wrench_at_tcp(
+        np.zeros(6), 0, 3, np.zeros(9), zeros3, zeros3, zeros3, zeros3, np.empty(6)
+    )

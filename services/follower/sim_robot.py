@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from services.follower.impedance_kernel import flange_wrench_at_tcp
 from services.follower.mujoco_scene import MujocoScene, build_scene
 from services.follower.robot_interface import RobotState
 
@@ -43,7 +44,21 @@ class SimRobot:
         self._tcp_pos = d.site_xpos[s.tcp_site]
         self._tool_com = d.subtree_com[s.tool_body]
         self._sensors = d.sensordata
-        self._weight = (self._tool_mass * self._gravity).tolist()
+        self._force_adr = int(s.force_sensor_adr)
+        self._torque_adr = int(s.torque_sensor_adr)
+        self._weight = self._tool_mass * self._gravity
+        out = np.empty(6)  # warm-up: compile/load the kernel with these views' types
+        flange_wrench_at_tcp(
+            self._sensors,
+            self._force_adr,
+            self._torque_adr,
+            self._flange_rot,
+            self._flange_pos,
+            self._tcp_pos,
+            self._tool_com,
+            self._weight,
+            out,
+        )
 
     def reset(self, q: np.ndarray | None = None, dq: np.ndarray | None = None) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -77,35 +92,21 @@ class SimRobot:
         balance of the tool (mass m, centre c) gives the external wrench at the TCP:
         f = −f_s − m g,  m_tcp = −t_s − (p_s − p_tcp) × f_s − (c − p_tcp) × m g.
         The tool's own acceleration is neglected (0.39 kg: < 0.1 N at 0.25 m/s²).
+        Compiled (`impedance_kernel.flange_wrench_at_tcp`): ~1 µs instead of ~5 in floats.
         """
-        s = self.scene
-        r = self._flange_rot.tolist()  # row-major 3×3
-        sens = self._sensors
-        fa, fb, fc = sens[s.force_sensor_adr : s.force_sensor_adr + 3].tolist()
-        ta, tb, tc = sens[s.torque_sensor_adr : s.torque_sensor_adr + 3].tolist()
-        fx = r[0] * fa + r[1] * fb + r[2] * fc
-        fy = r[3] * fa + r[4] * fb + r[5] * fc
-        fz = r[6] * fa + r[7] * fb + r[8] * fc
-        tx = r[0] * ta + r[1] * tb + r[2] * tc
-        ty = r[3] * ta + r[4] * tb + r[5] * tc
-        tz = r[6] * ta + r[7] * tb + r[8] * tc
-        px, py, pz = self._tcp_pos.tolist()
-        sx, sy, sz = self._flange_pos.tolist()
-        cx, cy, cz = self._tool_com.tolist()
-        ax, ay, az = sx - px, sy - py, sz - pz
-        bx, by, bz = cx - px, cy - py, cz - pz
-        wx, wy, wz = self._weight
-        # Python floats: np.cross costs ~10 µs on 3-vectors
-        return np.array(
-            [
-                -fx - wx,
-                -fy - wy,
-                -fz - wz,
-                -tx - (ay * fz - az * fy) - (by * wz - bz * wy),
-                -ty - (az * fx - ax * fz) - (bz * wx - bx * wz),
-                -tz - (ax * fy - ay * fx) - (bx * wy - by * wx),
-            ]
+        out = np.empty(6)
+        flange_wrench_at_tcp(
+            self._sensors,
+            self._force_adr,
+            self._torque_adr,
+            self._flange_rot,
+            self._flange_pos,
+            self._tcp_pos,
+            self._tool_com,
+            self._weight,
+            out,
         )
+        return out
 
     def skin_contact_force(self) -> np.ndarray:
         """Total force of the skin on the robot (base frame, N): the ground truth."""

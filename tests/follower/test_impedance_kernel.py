@@ -210,6 +210,7 @@ def test_one_compiled_specialisation_per_kernel(model: RobotModel, sim):
         impedance_kernel.impedance_law,
         impedance_kernel.momentum_observer_step,
         impedance_kernel.quat_to_rotation,
+        impedance_kernel.flange_wrench_at_tcp,
     ):
         assert len(kernel.signatures) == 1, kernel.signatures
 
@@ -244,3 +245,20 @@ def test_symmetric_eigen_decomposes(case):
     close(v @ np.diag(w) @ v.T, a)
     close(v.T @ v, np.eye(6))
     close(np.sort(w), np.linalg.eigvalsh(a))
+
+
+def test_flange_wrench_is_the_tool_balance(sim):
+    """The compiled F/T reduction against the formula, on a pressing probe's readings."""
+    sim.data.sensordata[:] = np.random.default_rng(6).normal(size=sim.data.sensordata.size)
+    s = sim.scene
+    rotation = sim.data.site_xmat[s.flange_site].reshape(3, 3)
+    force = rotation @ sim.data.sensordata[s.force_sensor_adr : s.force_sensor_adr + 3]
+    torque = rotation @ sim.data.sensordata[s.torque_sensor_adr : s.torque_sensor_adr + 3]
+    tcp = sim.data.site_xpos[s.tcp_site]
+    weight = sim._tool_mass * np.asarray(sim.model.opt.gravity)
+    moment = (
+        -torque
+        - np.cross(sim.data.site_xpos[s.flange_site] - tcp, force)
+        - np.cross(sim.data.subtree_com[s.tool_body] - tcp, weight)
+    )
+    close(sim.flange_wrench_at_tcp(), np.concatenate([-force - weight, moment]))
