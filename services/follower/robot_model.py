@@ -77,7 +77,7 @@ class RobotModel:
         self.compute(self.q_middle, np.zeros(self.n_joints))  # warm-up: compile/load kernel
 
     def compute(self, q: np.ndarray, dq: np.ndarray) -> RobotDynamics:
-        """All per-cycle dynamics at (q, dq) (~15 µs on the 2-core dev VM).
+        """All per-cycle dynamics at (q, dq) (~18 µs on the 2-core dev VM).
 
         Three Pinocchio calls (~6 µs), then the factorisations and products in one compiled
         kernel (`impedance_kernel.task_space_terms`): through numpy/LAPACK wrappers they cost
