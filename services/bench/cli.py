@@ -39,6 +39,7 @@ SUMMARY_FIELDS = {
         "osqp_us_p99",
         "daqp_us_p99",
         "quadprog_us_p99",
+        "active_set_us_p99",
         "step_us_p99_1m",
     ],
 }

@@ -244,9 +244,18 @@ class PositionFixture:
         zl = z.tolist()
         zx, zy, zz = zl[0] / _MM, zl[1] / _MM, zl[2] / _MM
         n = math.sqrt(zx * zx + zy * zy + zz * zz)
-        if not n <= self._reach - prm.probe_radius_m:  # NaN, or past the look-up sphere
+        if not math.isfinite(n):
             return self._fail(inside, m)
         k = tight_rows(a, bm, m, zl[0], zl[1], zl[2], 1e-6, self._buf_idx)
+        limit = self._reach - prm.probe_radius_m
+        if n > limit:
+            # The probe starts in violation of rows it must clear by more than the look-up
+            # sphere covers (a new model, or planes a fast pass brought in): go the QP's way
+            # only that far. The shorter step still satisfies every row that holds now
+            # (their b ≤ 0) and reduces every violation, so the next cycles finish the move
+            # and nothing is ever held for good (never a trap).
+            f = limit / n
+            zx, zy, zz = zx * f, zy * f, zz * f
         act = tuple(sorted(set(ribs.take(self._buf_idx[:k]).tolist()) - {0}))
         if inside and rows.nearest_rib and rows.nearest_rib not in act:
             act = tuple(sorted((*act, rows.nearest_rib)))

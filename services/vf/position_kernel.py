@@ -73,6 +73,7 @@ def gather_rows(
     px, py, pz = x - table_origin[0], y - table_origin[1], z - table_origin[2]
     xx = px * px + py * py + pz * pz
     reach2 = reach * reach - xx
+    probe_radius2 = probe_radius * probe_radius
     best_d2 = _INF
     best_t = -1
     best_f = 0
@@ -117,7 +118,15 @@ def gather_rows(
         conv = conv7[idx]
         if d2 <= reach2 and (conv or h >= 0.0):
             # Condition 2: plane through the convex feature; Conditions 1 and 3: the face.
-            ridx = idx if conv else t * 7
+            # A Condition-3 face plane nearer than the probe radius while the feature itself
+            # is not (d ≥ r > |h|) is not this surface's local shape: at a saddle vertex or
+            # a barely concave edge the face's plane cuts into free space, and the probe,
+            # legitimately outside, would find itself violating it. The feature's plane
+            # (normal x − CP) holds there instead, as for a convex feature.
+            if conv or (f != 0 and abs(h) < probe_radius and d2 + xx >= probe_radius2):
+                ridx = idx
+            else:
+                ridx = t * 7
             vx = cp[ridx, 0] * px + cp[ridx, 1] * py + cp[ridx, 2] * pz + cp[ridx, 3]
             vy = cp[ridx, 4] * px + cp[ridx, 5] * py + cp[ridx, 6] * pz + cp[ridx, 7]
             vz = cp[ridx, 8] * px + cp[ridx, 9] * py + cp[ridx, 10] * pz + cp[ridx, 11]
