@@ -13,6 +13,7 @@ import time
 
 KERNEL_MODULES = (
     "services.vf.position_kernel",
+    "services.vf.orientation_kernel",
     "services.vf.active_set_qp",
     "services.follower.impedance_kernel",
 )

@@ -22,9 +22,10 @@ from services.vf.virtual_fixtures import VFResult, VirtualFixtures
 def warm_up() -> None:
     """Compile, or load from numba's on-disk cache, every kernel a fixture cycle calls:
     before a 1 kHz loop starts, never at its first model (a compile takes seconds)."""
-    from services.vf import active_set_qp, position_kernel
+    from services.vf import active_set_qp, orientation_kernel, position_kernel
 
     position_kernel.warm_up()
+    orientation_kernel.warm_up()
     active_set_qp.warm_up()
 
 

@@ -326,11 +326,11 @@ def test_no_kernel_compiles_after_warm_up_even_on_a_mapped_geometry(geometry, tm
     """The follower maps a worker's geometry from disk: its arrays must be of the types the
     warm-up compiled, or the first cycle after a swap would stall for a compile."""
     from services.bench.vf import crossing_trajectory
-    from services.vf import active_set_qp, position_kernel, warm_up
+    from services.vf import active_set_qp, orientation_kernel, position_kernel, warm_up
 
     kernels = [getattr(position_kernel, n) for n in
                ("gather_rows", "keep_most_constraining", "tight_rows", "apply_inside_policy")]
-    kernels.append(active_set_qp.solve_qp3)
+    kernels += [active_set_qp.solve_qp3, orientation_kernel.prepare, orientation_kernel.finish]
     warm_up()
     before = [len(k.signatures) for k in kernels]
     geometry.to_directory(tmp_path / "g")
@@ -338,10 +338,11 @@ def test_no_kernel_compiles_after_warm_up_even_on_a_mapped_geometry(geometry, tm
     vf = VirtualFixtures(mapped, PARAMS)
     traj = crossing_trajectory(600)
     vf.reset(traj[0][0], traj[0][1])
-    inside = active = 0
+    inside = active = turned = 0
     for p, q, t in traj:
         r = vf.step(p, q, t)
         inside += r.inside_tube
         active += r.position_active
-    assert inside > 0 and active > 0  # every kernel's path ran
+        turned += r.orientation_active
+    assert inside > 0 and active > 0 and turned > 0  # every kernel's path ran
     assert [len(k.signatures) for k in kernels] == before
