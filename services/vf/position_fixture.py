@@ -9,10 +9,16 @@ reference (the fixture integrates its own state, never the measured TCP):
 * per triangle the closest point CP to x:
   - CP inside the triangle and x on the positive side → face plane       (Condition 1)
   - CP on an edge/vertex that is convex → plane with normal x − CP         (Condition 2)
-  - CP on a flat/concave edge or vertex and x on the positive side → face plane (Cond. 3)
+  - CP on a flat/concave edge or vertex and x on the positive side → face plane (Cond. 3),
+    unless that plane is nearer than r while the feature itself is not (a saddle vertex or a
+    barely concave edge of a twisted fitted tube, where the face's plane cuts into free
+    space): then the feature's plane, as in Condition 2;
   each offset by r (probe sphere), i.e. n·(x + Δx − CP) ≥ r;
 * the step is bounded (free / near the skin / while constrained), so a jump of the reference
-  (clutch, loss burst) cannot tunnel: every triangle the step can reach is in the QP.
+  (clutch, loss burst) cannot tunnel: every triangle the step can reach is in the QP; a QP
+  answer longer than the look-up sphere covers (the probe starts in violation of planes it
+  must clear) is shortened along its direction, which keeps every row that holds now and
+  reduces every violation, so nothing is held for good.
 
 Inside-tube policy: if the probe penetrates deeper than `recovery_depth_m` (fixtures switched
 on over a rib, new model swapped in), the rows of the penetrated tube are dropped and one row
