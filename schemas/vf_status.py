@@ -6,7 +6,7 @@ from typing import ClassVar
 
 from pydantic import Field
 
-from schemas.base import FiniteFloat, StreamMessage, Vec3
+from schemas.base import FiniteFloat, Quat, StreamMessage, Vec3
 
 
 class VFStatus(StreamMessage):
@@ -15,11 +15,13 @@ class VFStatus(StreamMessage):
     `active_ribs` are rib ids (side * 100 + rib number, side 1 = right, 2 = left);
     `active_cones` are the cone axes (0 = x, 1 = y, 2 = z) whose constraint is active.
     `orientation_error` is ω_err, the axis-angle vector from the operator's reference to the
-    constrained orientation (base frame, rad).
+    constrained orientation (base frame, rad). `ideal_orientation` (w, x, y, z) is the
+    Slerp-filtered ideal probe frame R^c the cones open about; None until the skin was in
+    reach (added in 1.1).
     """
 
     SCHEMA: ClassVar[str] = "pleura.VFStatus"
-    VERSION: ClassVar[str] = "1.0"
+    VERSION: ClassVar[str] = "1.1"
 
     enabled: bool = False
     position_active: bool = False
@@ -37,3 +39,4 @@ class VFStatus(StreamMessage):
     solve_us: FiniteFloat = 0.0
     failed_solves: int = 0
     model_id: str = ""
+    ideal_orientation: Quat | None = None

@@ -1,8 +1,9 @@
 """The probe and the fixtures from FollowerState and VFStatus: measured probe, reference
 ghost, constrained pose, the force arrow and the orientation cones that are active.
 
-A cone of axis i (x red, y green, z blue) is drawn about the constrained probe's axis i with
-the fixture's half-angle θ_i, only while that cone's constraint is active, as in the paper.
+A cone of axis i (x red, y green, z blue) is drawn at the constrained probe about the ideal
+frame's axis i with the fixture's half-angle θ_i, only while that cone's constraint is active,
+as in the paper: the probe's axis i must stay inside it.
 """
 
 from __future__ import annotations
@@ -108,10 +109,13 @@ def cone_mesh(
 def active_cones(
     state: FollowerState, vf: VFStatus | None, half_angle: float = CONE_HALF_ANGLE_RAD
 ) -> list[ConeNode]:
-    """One cone per active orientation constraint; none while VF is off or inactive."""
+    """One cone per active orientation constraint; none while VF is off or inactive. Each
+    opens about the ideal frame's axis (the region the probe's axis must stay in), from the
+    constrained probe; about the probe's own axis when the status names no ideal frame."""
     if vf is None or not vf.enabled or not vf.orientation_active:
         return []
-    rotation = rotation_matrix(state.constrained_orientation)
+    frame = vf.ideal_orientation or state.constrained_orientation
+    rotation = rotation_matrix(frame)
     apex = np.asarray(state.constrained_position, float)
     cones = []
     for i in sorted(set(vf.active_cones)):

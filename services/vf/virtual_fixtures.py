@@ -72,6 +72,9 @@ class VFResult:
             "solve_us": float(self.solve_us),
             "failed_solves": int(self.failed_solves),
             "model_id": self.model_id,
+            "ideal_orientation": None
+            if self.ideal_orientation is None
+            else tuple(float(v) for v in self.ideal_orientation),
         }
 
 

@@ -61,12 +61,17 @@ def test_cones_only_while_active_with_the_axis_colours(messages) -> None:
     assert [c.colour for c in cones] == [(230, 40, 40), (40, 80, 230)]  # red x, blue z
     off = on.model_copy(update={"enabled": False})
     assert active_cones(state, off) == []
-    # the cone opens about the constrained frame's axis with the fixture's half-angle
-    axis = rotation_matrix(state.constrained_orientation)[:, 2]
+    # without an ideal frame the cone opens about the constrained frame's axis with the
+    # fixture's half-angle; with one, about the ideal frame's axis
     apex = np.asarray(state.constrained_position)
-    rim = cones[1].vertices[1:] - apex
-    angles = np.arccos(rim @ axis / np.linalg.norm(rim, axis=1))
-    assert np.allclose(angles, CONE_HALF_ANGLE_RAD, atol=1e-5)
+    for status, frame in ((on.model_copy(update={"ideal_orientation": None}),
+                           state.constrained_orientation),
+                          (on.model_copy(update={"ideal_orientation": (0.0, 1.0, 0.0, 0.0)}),
+                           (0.0, 1.0, 0.0, 0.0))):  # fmt: skip
+        axis = rotation_matrix(frame)[:, 2]
+        rim = active_cones(state, status)[1].vertices[1:] - apex
+        angles = np.arccos(rim @ axis / np.linalg.norm(rim, axis=1))
+        assert np.allclose(angles, CONE_HALF_ANGLE_RAD, atol=1e-5)
 
 
 def test_cone_mesh_faces_index_its_vertices() -> None:
