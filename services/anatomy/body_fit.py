@@ -48,9 +48,12 @@ FAST_STAGES: tuple[StageSpec, ...] = (
     StageSpec("rotation", ("global_rotation",), 0.02, 30),
     StageSpec("translation+rotation", ("translation", "global_rotation"), 0.004, 30),
     StageSpec("pose", ("pose",), 0.02, 40),
-    StageSpec("shape", ("shape", "translation"), 0.02, 60, 0.02),
-    StageSpec("refine", ("pose", "shape", "translation", "global_rotation"), 0.003, 25, 0.02),
+    StageSpec("shape", ("shape", "translation"), 0.02, 100, 0.02),
+    StageSpec("refine", ("pose", "shape", "translation", "global_rotation"), 0.003, 40, 0.02),
 )
+"""Shape 100 and refine 40 iterations: at 60/25 the shape stage had not converged (six
+bench subjects: skin error 5.09 → 4.19 mm, rib centre lines 7.97 → 7.23 mm, for 6.1 → 7.3 s
+median per fit)."""
 
 BASELINE_STAGES: tuple[StageSpec, ...] = (
     StageSpec("translation", ("translation",), 0.1, 100),

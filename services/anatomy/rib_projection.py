@@ -20,6 +20,8 @@ from services.anatomy.thorax_frame import ThoraxFrame
 
 CENTRE_LINE_SPACING_M = 0.003
 """Centre-line sample spacing: fine enough for the tube's chord error along the rib."""
+MAX_STEP_FACTOR = 2.5
+"""Projected samples farther apart than this many spacings mark the end of the course."""
 MAX_TISSUE_ALONG_RAY_M = 0.06
 """A ray that travels further than this from the rib to the skin has left the chest wall (into
 the shoulder or the arm in T-pose): the projected course stops before it."""
@@ -133,6 +135,13 @@ def project_rib(
         | ~np.isfinite(curves[1]).all(axis=1)
     )
     end = int(outside[0]) if len(outside) else n
+    # A ray grazing the skin where the chest wall turns into the shoulder lands far from the
+    # previous one: the course ends before such a jump (the sweep's chord error needs the
+    # samples about CENTRE_LINE_SPACING_M apart).
+    steps = np.linalg.norm(np.diff(centre[:end], axis=0), axis=1)
+    jumps = np.flatnonzero(~(steps <= MAX_STEP_FACTOR * CENTRE_LINE_SPACING_M))
+    if len(jumps):
+        end = int(jumps[0]) + 1
     if end < 4:
         raise ValueError(f"rib {rib.index} {rib.side}: projected course leaves the chest")
     centre, faces, azimuth = centre[:end], faces[:end], azimuth[:end]
