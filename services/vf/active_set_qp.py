@@ -112,7 +112,9 @@ def solve_qp3(
                 d0 -= nmat[0, j] * r[j]
                 d1 -= nmat[1, j] * r[j]
                 d2 -= nmat[2, j] * r[j]
-            dd = d0 * d0 + d1 * d1 + d2 * d2
+            # three active normals span R³: p is in their span, only a dual step is possible
+            # (and a fourth active row would overrun the 3-row work arrays)
+            dd = d0 * d0 + d1 * d1 + d2 * d2 if q < 3 else 0.0
             # dual step length: first active multiplier to reach zero
             t1 = math.inf
             k = -1
