@@ -47,18 +47,7 @@ class SimRobot:
         self._force_adr = int(s.force_sensor_adr)
         self._torque_adr = int(s.torque_sensor_adr)
         self._weight = self._tool_mass * self._gravity
-        out = np.empty(6)  # warm-up: compile/load the kernel with these views' types
-        flange_wrench_at_tcp(
-            self._sensors,
-            self._force_adr,
-            self._torque_adr,
-            self._flange_rot,
-            self._flange_pos,
-            self._tcp_pos,
-            self._tool_com,
-            self._weight,
-            out,
-        )
+        self.flange_wrench_at_tcp()  # warm-up: compile/load the kernel with these views' types
 
     def reset(self, q: np.ndarray | None = None, dq: np.ndarray | None = None) -> None:
         mujoco.mj_resetData(self.model, self.data)
