@@ -96,9 +96,7 @@ class PositionFixture:
         self._index = index
         self._interior = interior
         self._topo = topology
-        self._tri = topology.tri_data
         self._feat = topology.feat_id
-        self._conv = topology.feat_convex
         self._reach = params.lookup_radius_m
         self._origin = (float(index.origin[0]), float(index.origin[1]), float(index.origin[2]))
         if tables is None:  # tests build small meshes in place; the follower ships them
