@@ -11,12 +11,7 @@ from __future__ import annotations
 import importlib
 import time
 
-KERNEL_MODULES = (
-    "services.vf.position_kernel",
-    "services.vf.orientation_kernel",
-    "services.vf.active_set_qp",
-    "services.follower.impedance_kernel",
-)
+KERNEL_MODULES = ("services.vf", "services.follower.impedance_kernel")
 """Modules with a `warm_up()` that calls each of their kernels once."""
 
 

@@ -16,18 +16,7 @@ from services.vf.cues import cue_wrench, orientation_torque, vibrotactile_force
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS, QPSolver, make_solver
-from services.vf.virtual_fixtures import VFResult, VirtualFixtures
-
-
-def warm_up() -> None:
-    """Compile, or load from numba's on-disk cache, every kernel a fixture cycle calls:
-    before a 1 kHz loop starts, never at its first model (a compile takes seconds)."""
-    from services.vf import active_set_qp, orientation_kernel, position_kernel
-
-    position_kernel.warm_up()
-    orientation_kernel.warm_up()
-    active_set_qp.warm_up()
-
+from services.vf.virtual_fixtures import VFResult, VirtualFixtures, warm_up
 
 __all__ = [
     "DEFAULT_SOLVER",

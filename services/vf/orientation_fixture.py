@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.vf.orientation_kernel import cone_rows_into, finish, prepare, warm_up
+from services.vf.orientation_kernel import cone_rows_into, finish, prepare
 from services.vf.qp_solver import QPSolver
 from services.vf.rotations import Mat, mat_tmul
 
@@ -60,7 +60,6 @@ class OrientationFixture:
         gamma_per_s: float = 10.0,
         max_angular_speed: float = 2.0,
     ) -> None:
-        warm_up()  # compiled once per process; later calls cost microseconds
         self.solver = solver
         self.cos_theta = tuple(math.cos(t) for t in cone_half_angles)
         self.gamma_per_s = gamma_per_s

@@ -34,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.vf import position_kernel
 from services.vf.params import VFParams
 from services.vf.position_kernel import (
     apply_inside_policy,
@@ -90,7 +89,6 @@ class PositionFixture:
         solver: QPSolver,
         tables: PositionTables | None = None,
     ) -> None:
-        position_kernel.warm_up()  # compiled once per process; later calls cost microseconds
         self.params = params
         self.solver = solver
         self._index = index

@@ -32,9 +32,8 @@ class ActiveSetSolver:
     name = "active-set"
 
     def __init__(self, max_rows: int = 32) -> None:
-        from services.vf.active_set_qp import solve_qp3, warm_up
+        from services.vf.active_set_qp import solve_qp3
 
-        warm_up()
         self._solve = solve_qp3
         self._max_rows = max_rows
         self._out = np.zeros(3)

@@ -72,9 +72,7 @@ class VFResult:
             "solve_us": float(self.solve_us),
             "failed_solves": int(self.failed_solves),
             "model_id": self.model_id,
-            "ideal_orientation": None
-            if self.ideal_orientation is None
-            else tuple(float(v) for v in self.ideal_orientation),
+            "ideal_orientation": self.ideal_orientation,  # plain floats (IdealFrame)
         }
 
 
@@ -92,6 +90,7 @@ class VirtualFixtures:
         solver: str | QPSolver = DEFAULT_SOLVER,
         timer: Callable[[], int] = time.perf_counter_ns,
     ) -> None:
+        warm_up()  # once per process it compiles; afterwards it costs microseconds
         self.params = params or VFParams()
         self._solver = (
             make_solver(solver, self.params.max_rows) if isinstance(solver, str) else solver
@@ -207,6 +206,16 @@ class VirtualFixtures:
             solver=self._solver.name,
             model_id=self.geometry.model_id,
         )
+
+
+def warm_up() -> None:
+    """Compile, or load from numba's on-disk cache, every kernel a fixture cycle calls:
+    before a 1 kHz loop starts, never at its first model (a compile takes seconds)."""
+    from services.vf import active_set_qp, orientation_kernel, position_kernel
+
+    position_kernel.warm_up()
+    orientation_kernel.warm_up()
+    active_set_qp.warm_up()
 
 
 def _sub(a: Vec3, b: Vec3) -> Vec3:
