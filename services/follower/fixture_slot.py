@@ -36,8 +36,14 @@ log = logging.getLogger("pleura.follower.vf")
 
 
 def _background_priority() -> None:
-    """The worker yields to the site: the 1 kHz loop runs SCHED_FIFO and always wins a core;
-    among ordinary processes the build comes after the leader, recorder and the rest."""
+    """The worker yields to the site. It is spawned from the follower's SCHED_FIFO thread
+    and would inherit that class, and a build of several seconds at the loop's priority
+    starves it; back to ordinary scheduling, niced, after the leader, recorder and the rest."""
+    if hasattr(os, "sched_setscheduler"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass
     os.nice(10)
 
 

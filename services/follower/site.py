@@ -118,7 +118,9 @@ class FollowerSite:
         self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock, realtime_priority=rt_priority)
         self.estopped = estopped
         self._lockstep = site.clock.name == "lockstep"
-        self._commands = site.subscribe(site.keys.leader_cmd, LeaderCommand, maxlen=256)
+        self._commands = site.subscribe(
+            site.keys.leader_cmd, LeaderCommand, maxlen=256, deferred=True
+        )
         site.subscribe(site.keys.estop, EStop, self._on_estop)
         self._state = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
         self._vf = site.publisher(site.keys.follower_vf, VFStatus, StreamKind.CONTROL)

@@ -16,6 +16,7 @@ from schemas import FollowerState, LeaderCommand, UltrasoundFrame, VFStatus
 from services.exam.runner import ExamRunner
 from services.leader.device import FollowerObserver, LeaderDevice
 from services.leader.force_rendering import ForceRenderer
+from services.site.phase_lock import PhaseLock
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
 from services.site.site import Received, Site
@@ -28,10 +29,13 @@ class RttSamples:
     values: list[float] = field(default_factory=list)
     last_seq: int = -1
 
-    def add(self, state: FollowerState, recv_ns: int, epoch: int) -> None:
+    def add(self, state: FollowerState, recv_ns: int, epoch: int) -> bool:
+        """True when `state` echoes a command of ours not seen before (a new sample)."""
         if state.echo_epoch == epoch and state.echo_seq != self.last_seq:
             self.last_seq = state.echo_seq
             self.values.append((recv_ns - state.echo_send_time_ns) / 1e3)
+            return True
+        return False
 
     def percentile(self, q: float) -> float:
         return float(np.percentile(self.values, q)) if self.values else float("nan")
@@ -54,11 +58,17 @@ class LeaderSite:
         renderer: ForceRenderer | None = None,
         exam: ExamRunner | None = None,
         expected_delay_s: float | None = None,
+        phase_lock: bool = True,
     ) -> None:
+        """`phase_lock`: time the commands to reach the follower just before its cycle
+        (see PhaseLock); on the wall clock only (lockstep fixes the phase itself)."""
         self.site = site
         self.device = device
         self.loop = FixedRateLoop(round(1e9 / rate_hz), site.clock, realtime_priority=rt_priority)
         self.rtt = RttSamples()
+        self.phase_lock = (
+            PhaseLock(self.loop.period_ns) if phase_lock and site.clock.name != "lockstep" else None
+        )
         self.renderer = renderer or ForceRenderer()
         self.exam = exam
         self.expected_delay_s = expected_delay_s
@@ -66,8 +76,11 @@ class LeaderSite:
             self.renderer.set_delay(expected_delay_s)
         self._observer = device if isinstance(device, FollowerObserver) else None
         self._cmd = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
-        self._state = site.subscribe(site.keys.follower_state, FollowerState, self._on_state)
-        self._vf = site.subscribe(site.keys.follower_vf, VFStatus, self._on_vf)
+        # Both 1 kHz streams are decoded by the loop itself, at the start of each cycle.
+        self._state = site.subscribe(
+            site.keys.follower_state, FollowerState, self._on_state, deferred=True
+        )
+        self._vf = site.subscribe(site.keys.follower_vf, VFStatus, self._on_vf, deferred=True)
         if self._observer is not None or exam is not None:
             site.subscribe(site.keys.follower_us, UltrasoundFrame, self._on_ultrasound)
         self._latest_state: Received[FollowerState] | None = None
@@ -76,7 +89,7 @@ class LeaderSite:
         self._exam_started = False
         site.extra_statistics = self.loop.link_statistics_fields
 
-    # -- delivery thread: store, never act -------------------------------------------------
+    # -- handlers: store, never act (state and VF run in the loop's poll) --------------
     def _on_state(self, received: Received[FollowerState]) -> None:
         if self._aligned_to != received.message.epoch:
             # First state of this follower process: index the device on its TCP.
@@ -85,7 +98,9 @@ class LeaderSite:
             self._aligned_to = state.epoch
         self._latest_state = received
         self.renderer.on_state(received.message, self.site.clock.now_ns())
-        self.rtt.add(received.message, received.recv_ns, self.site.epoch)
+        new_echo = self.rtt.add(received.message, received.recv_ns, self.site.epoch)
+        if new_echo and self.phase_lock is not None:
+            self.phase_lock.observe(received.message.echo_age_ns)
 
     def _on_vf(self, received: Received[VFStatus]) -> None:
         self._latest_vf = received.message
@@ -99,6 +114,12 @@ class LeaderSite:
 
     # -- the 1 kHz loop ----------------------------------------------------------------------
     def cycle(self, k: int, deadline_ns: int) -> None:
+        self._state.poll()
+        self._vf.poll()
+        if self.phase_lock is not None:
+            shift = self.phase_lock.step()
+            if shift:
+                self.loop.shift_phase(shift)
         t = self.site.clock.now_ns()
         echo = self._latest_state
         if echo is None:

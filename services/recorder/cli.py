@@ -144,7 +144,12 @@ def _register_record(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     parser.add_argument("--throttle-ms", type=float, default=0.0, help=argparse.SUPPRESS)
     add_site_arguments(parser, "recorder")
-    parser.set_defaults(run=run_record, session=None)
+    # SCHED_FIFO, but below the 1 kHz sites (20) and their network threads: a recorder busy
+    # with a burst never holds a core a loop wants; it still comes before ordinary processes.
+    parser.set_defaults(run=run_record, session=None, rt_priority=RECORDER_RT_PRIORITY)
+
+
+RECORDER_RT_PRIORITY = 10
 
 
 def run_record(args: argparse.Namespace) -> int:

@@ -85,6 +85,12 @@ class FixedRateLoop:
         self.cycles = 0
         self.misses = 0
         self.skipped = 0
+        self._phase_ns = 0
+
+    def shift_phase(self, delta_ns: int) -> None:
+        """Move every later deadline by `delta_ns` (a phase lock's correction; the rate
+        stays drift-free: deadlines are still t0 + offset + k·period)."""
+        self._phase_ns += int(delta_ns)
 
     def stop(self) -> None:
         self._stop.set()
@@ -119,7 +125,7 @@ class FixedRateLoop:
         last_start: int | None = None
         n = len(self._lateness)
         while not self._stop.is_set() and (max_cycles is None or self.cycles < max_cycles):
-            deadline = t0 + k * period
+            deadline = t0 + self._phase_ns + k * period
             if not clock.sleep_until(deadline):
                 break
             start = clock.now_ns()
@@ -131,7 +137,7 @@ class FixedRateLoop:
                     # Too far behind: drop the cycles that can no longer start on time.
                     self.skipped += int(behind) - 1
                     k += int(behind) - 1
-                    deadline = t0 + k * period
+                    deadline = t0 + self._phase_ns + k * period
             i = self.cycles % n
             self._lateness[i] = late
             self._intervals[i] = (start - last_start) if last_start is not None else period

@@ -165,7 +165,13 @@ class Publisher(Generic[M]):
 
 class Subscription(Generic[M]):
     """Validating subscriber. With a handler, each accepted message is passed to it on the
-    delivery thread (keep it short); without one, messages queue for `drain`/`latest`."""
+    delivery thread (keep it short); without one, messages queue for `drain`/`latest`.
+
+    `deferred`: the delivery thread only notes the payload and its arrival time; decoding,
+    validation and the handler run on the thread that calls `poll`/`drain`/`latest` (a
+    1 kHz loop, once per cycle). A hot stream then never makes a second Python thread take
+    the GIL in the middle of the loop's cycle: at a 0.2 ms switch interval that handover
+    stretched cycles past the period whenever both cores were busy."""
 
     def __init__(
         self,
@@ -174,13 +180,18 @@ class Subscription(Generic[M]):
         cls: type[M] | None,
         handler: Callable[[Received[M]], None] | None,
         maxlen: int,
+        deferred: bool = False,
     ) -> None:
         self.site = site
         self.key = key
         self.cls = cls
         self.handler = handler
+        # Lockstep waits for a sample to be delivered before it lets the loop run, so there
+        # the loop cannot be the one to decode it: deferral is for real time only.
+        self.deferred = deferred and site.clock.name != "lockstep"
         self.counters: dict[str, StreamCounters] = {}
         self._queue: deque[Received[M]] = deque(maxlen=maxlen)
+        self._arrived: deque[tuple[str, int, bytes]] = deque(maxlen=maxlen)
         self._latest: Received[M] | None = None
         self.overflowed = 0
         self.handler_errors = 0
@@ -194,7 +205,13 @@ class Subscription(Generic[M]):
         arrival = time.monotonic_ns()
         key = self._fixed_key or str(sample.key_expr)
         payload = sample.payload.to_bytes()
-        self.site.injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
+        if self.deferred:
+            arrived = self._arrived
+            self.site.injector.route(
+                key, "in", lambda: arrived.append((key, time.monotonic_ns(), payload)), arrival
+            )
+        else:
+            self.site.injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
 
     def _counters(self, key: str) -> StreamCounters:
         counters = self.counters.get(key)
@@ -204,9 +221,18 @@ class Subscription(Generic[M]):
         return counters
 
     def _deliver(self, key: str, payload: bytes) -> None:
+        self._accept(key, time.monotonic_ns(), payload)
+
+    def poll(self) -> None:
+        """Decode and hand on the deferred samples that arrived, on the calling thread."""
+        arrived = self._arrived
+        while arrived:
+            key, recv_ns, payload = arrived.popleft()
+            self._accept(key, recv_ns, payload)
+
+    def _accept(self, key: str, recv_ns: int, payload: bytes) -> None:
         if self.closed:
             return
-        recv_ns = time.monotonic_ns()
         counters = self._counters(key)
         try:
             message = decode(payload, self.cls or expected_schema(key))
@@ -239,6 +265,8 @@ class Subscription(Generic[M]):
 
     def drain(self) -> list[Received[M]]:
         """Every queued message since the last drain, oldest first."""
+        if self.deferred:
+            self.poll()
         out = []
         queue = self._queue
         while queue:
@@ -246,6 +274,8 @@ class Subscription(Generic[M]):
         return out
 
     def latest(self) -> Received[M] | None:
+        if self.deferred:
+            self.poll()
         return self._latest
 
     def undeclare(self) -> None:
@@ -388,8 +418,10 @@ class Site:
         handler: Callable[[Received[M]], None] | None = None,
         *,
         maxlen: int = 4096,
+        deferred: bool = False,
     ) -> Subscription[M]:
-        subscription = Subscription(self, key, cls, handler, maxlen)
+        """`deferred`: decode on the thread that polls (see Subscription), not on Zenoh's."""
+        subscription = Subscription(self, key, cls, handler, maxlen, deferred)
         self._subscriptions.append(subscription)
         return subscription
 

@@ -192,3 +192,47 @@ def test_zenoh_encoding_names_the_schema(hub_and_peer) -> None:
         assert wait_for(lambda: bool(seen))
     assert seen[0] == s.encoding_for(s.LeaderCommand)
     assert isinstance(zenoh.Encoding(seen[0]), zenoh.Encoding)
+
+
+def test_deferred_subscription_decodes_on_the_polling_thread(hub_and_peer) -> None:
+    import threading
+
+    hub, peer = hub_and_peer
+    with (
+        Site("follower", "t", hub, stats_period_s=0) as f,
+        Site("leader", "t", peer, stats_period_s=0) as ld,
+    ):
+        threads: list[str] = []
+        sub = f.subscribe(
+            f.keys.leader_cmd,
+            s.LeaderCommand,
+            lambda r: threads.append(threading.current_thread().name),
+            deferred=True,
+        )
+        assert sub.deferred
+        assert _connected(f, ld)
+        pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+        time.sleep(0.3)
+        before = time.monotonic_ns()
+        for _ in range(20):
+            pub.send(**POSE, engaged=True)
+        ld.session.put(ld.keys.leader_cmd, b"\xc1 nope")
+        assert wait_for(lambda: len(sub._arrived) == 21)
+        time.sleep(0.05)
+        assert threads == [] and sub.latest() is not None  # nothing ran until polled
+        polled_at = time.monotonic_ns()
+        assert threads == [threading.current_thread().name] * 20
+        received = sub.latest()
+        assert received is not None and received.message.seq == 20
+        # the arrival time is the delivery thread's, not the poll's
+        assert before <= received.recv_ns < polled_at - 40_000_000
+        assert dict(sub.counters[f.keys.leader_cmd].invalid) == {"malformed": 1}
+
+
+def test_lockstep_subscription_is_never_deferred(hub_and_peer) -> None:
+    from services.site.clock import LockstepClock
+
+    hub, _ = hub_and_peer
+    with Site("follower", "t", hub, stats_period_s=0, clock=LockstepClock()) as f:
+        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand, deferred=True)
+        assert not sub.deferred  # lockstep waits for delivery before the loop may run
