@@ -7,7 +7,10 @@ RTT is the leader's: command sent → follower state carrying that command's ech
 the leader, so it includes the follower's cycle phase (up to one period) besides the two
 network legs. cpu_pct is the CPU time of all site processes over the window, in percent of
 one core (200 = both cores of a 2-core machine busy).
-Last line: JSON {rtt_us_p50, rtt_us_p99, leader_miss_pct, follower_miss_pct, cpu_pct}.
+Before the stack starts, `machine_floor` measures the misses of a bare loop on this machine
+(`floor_miss_pct`): what the sites' miss figures are to be read against.
+Last line: JSON {rtt_us_p50, rtt_us_p99, leader_miss_pct, follower_miss_pct, cpu_pct,
+floor_miss_pct}.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from pathlib import Path
 
 import psutil
 
+from services.bench.machine_floor import reference_loop_misses
 from services.demo.cli import default_patient
 from services.demo.stack import SiteProcesses, pleura_command
 
@@ -105,6 +109,11 @@ def loop_windows(mcap: Path, session: str) -> dict[str, tuple[int, float]]:
 def run(seconds: float = 60.0, out: Path | None = None) -> dict:
     subject = default_patient(Path("runs"))
     model = fitted_model(subject)
+    floor = reference_loop_misses(min(20.0, seconds / 2))
+    print(
+        f"  machine floor: a bare 1 kHz SCHED_FIFO loop with 300 µs of work misses "
+        f"{floor['miss_pct']:.3f} % (lateness max {floor['lateness_us_max'] / 1e3:.1f} ms)"
+    )
     run_dir = Path(out or tempfile.mkdtemp(prefix="pleura-bench-teleop-"))
     stack = SiteProcesses(run_dir, SESSION)
     common = ["--session", SESSION]
@@ -141,6 +150,7 @@ def run(seconds: float = 60.0, out: Path | None = None) -> dict:
         "leader_miss_pct": windows["leader"][1],
         "follower_miss_pct": windows["follower"][1],
         "cpu_pct": 100.0 * (sum(cpu1.values()) - sum(cpu0.values())) / (t1 - t0),
+        "floor_miss_pct": floor["miss_pct"],
     }
     per_site = {n: 100.0 * (cpu1[n] - cpu0.get(n, 0.0)) / (t1 - t0) for n in cpu1 if n in cpu0}
     print("  CPU % of one core: " + ", ".join(f"{n} {v:.0f}" for n, v in per_site.items()))

@@ -165,6 +165,11 @@ class NetworkInjector:
             return stream
 
     # -- samples ----------------------------------------------------------------------------
+    def unmodelled(self, key: str, direction: Direction) -> bool:
+        """True when `key` is known to pass unchanged (no rule, or an identity rule that has
+        drained): the caller may deliver at once without building a callback for `route`."""
+        return self._tables[direction].get(key, _UNRESOLVED) is None
+
     def route(
         self, key: str, direction: Direction, deliver: Callable[[], None], now_ns: int
     ) -> None:

@@ -155,9 +155,11 @@ class Publisher(Generic[M]):
 
     def put_bytes(self, payload: bytes) -> None:
         publisher = self._publisher
-        self.site.injector.route(
-            self.key, "out", lambda: publisher.put(payload), time.monotonic_ns()
-        )
+        injector = self.site.injector
+        if injector.unmodelled(self.key, "out"):
+            publisher.put(payload)  # the common case, without a closure per sample
+            return
+        injector.route(self.key, "out", lambda: publisher.put(payload), time.monotonic_ns())
 
     def undeclare(self) -> None:
         self._publisher.undeclare()
@@ -205,13 +207,19 @@ class Subscription(Generic[M]):
         arrival = time.monotonic_ns()
         key = self._fixed_key or str(sample.key_expr)
         payload = sample.payload.to_bytes()
-        if self.deferred:
+        injector = self.site.injector
+        if injector.unmodelled(key, "in"):
+            if self.deferred:
+                self._arrived.append((key, arrival, payload))
+            else:
+                self._accept(key, arrival, payload)
+        elif self.deferred:
             arrived = self._arrived
-            self.site.injector.route(
+            injector.route(
                 key, "in", lambda: arrived.append((key, time.monotonic_ns(), payload)), arrival
             )
         else:
-            self.site.injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
+            injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
 
     def _counters(self, key: str) -> StreamCounters:
         counters = self.counters.get(key)
@@ -241,7 +249,8 @@ class Subscription(Generic[M]):
             self.site._log_invalid(key, exc, counters.invalid[exc.reason])
             return
         verdict = SeqVerdict.IN_ORDER
-        if isinstance(message, StreamMessage):
+        stream = isinstance(message, StreamMessage)
+        if stream:
             verdict = counters.sequence.check(message.epoch, message.seq)
             if not verdict.accepted:
                 return
@@ -259,7 +268,7 @@ class Subscription(Generic[M]):
             if len(self._queue) == self._queue.maxlen:
                 self.overflowed += 1
             self._queue.append(received)
-        if isinstance(message, StreamMessage):
+        if stream:
             delivered = counters.delivered
             delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
 
