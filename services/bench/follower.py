@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from services.bench.follower_cycle import measure_cycle, press_trajectory
+from services.bench.machine_floor import reference_loop_misses
 from services.follower.site import FollowerSite, build_simulated_arm
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
@@ -114,6 +115,11 @@ def run(seconds: float = 60.0) -> dict[str, float]:
         f"p99 {alone['cycle_us_p99']:.0f} µs (CPU p99 {alone['cycle_cpu_us_p99']:.0f} µs); "
         f"control+sim only p99 {alone['control_sim_us_p99']:.0f} µs"
     )
+    floor = reference_loop_misses(min(20.0, seconds / 2))
+    print(
+        f"machine floor: a bare 1 kHz SCHED_FIFO loop with 300 µs of work misses "
+        f"{floor['miss_pct']:.3f} % (lateness max {floor['lateness_us_max'] / 1e3:.1f} ms)"
+    )
     live = run_live(seconds)
     print(
         f"live site {seconds:.0f} s at 1 kHz, leader pressing over Zenoh: cycle p50 "
@@ -130,6 +136,7 @@ def run(seconds: float = 60.0) -> dict[str, float]:
         "max_force_quasistatic_n": round(live["max_force_quasistatic_n"], 3),
         "live_cycle_us_p50": round(live["live_cycle_us_p50"], 1),
         "live_cycle_us_p99": round(live["live_cycle_us_p99"], 1),
+        "floor_miss_pct": round(floor["miss_pct"], 4),
     }
     print(json.dumps(result))
     return result
