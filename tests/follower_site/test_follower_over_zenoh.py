@@ -68,3 +68,38 @@ def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
             follower.stop()
             runner.join(5)
             follower.close()
+
+
+def test_leader_phase_locks_its_commands_to_the_follower_cycle(hub_and_peer) -> None:
+    """Whatever phase the two loops start at, the commands end up waiting about the lock's
+    target at the follower (measured there, on its own clock)."""
+    hub, peer = hub_and_peer
+    arm = build_simulated_arm()
+    with Site("follower", "fp", hub, stats_period_s=0) as fs:
+        follower = FollowerSite(fs, arm)
+        runner = threading.Thread(target=follower.run, daemon=True)
+        runner.start()
+        try:
+            with Site("observer", "fp", peer, stats_period_s=0) as obs:
+                states = obs.subscribe(obs.keys.follower_state, FollowerState, maxlen=100_000)
+                with Site("leader", "fp", peer, stats_period_s=0) as ls:
+                    leader = LeaderSite(ls, FigureEightDevice(period_s=4.0))
+                    assert leader.phase_lock is not None
+                    lt = threading.Thread(target=leader.run, args=(4.0,), daemon=True)
+                    lt.start()
+                    lt.join(15)
+                lock = leader.phase_lock
+                echoed = [
+                    r.message.echo_age_ns
+                    for r in states.drain()
+                    if r.message.echo_epoch == ls.epoch and r.message.mode == "engaged"
+                ]
+                assert len(echoed) > 1500
+                waits = np.array(echoed[-1000:])
+                # Unlocked, the median is anywhere in 0–1 ms. The tolerance leaves room for a
+                # loaded machine, where the follower's late cycle starts lengthen every wait.
+                assert abs(np.median(waits) - lock.target_wait_ns) < 250_000
+        finally:
+            follower.stop()
+            runner.join(5)
+            follower.close()
