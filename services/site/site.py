@@ -210,7 +210,10 @@ class Subscription(Generic[M]):
         injector = self.site.injector
         if injector.unmodelled(key, "in"):
             if self.deferred:
-                self._arrived.append((key, arrival, payload))
+                arrived = self._arrived
+                if len(arrived) == arrived.maxlen:
+                    self.overflowed += 1  # the oldest unpolled sample goes, counted
+                arrived.append((key, arrival, payload))
             else:
                 self._accept(key, arrival, payload)
         elif self.deferred:

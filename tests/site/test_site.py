@@ -209,6 +209,7 @@ def test_deferred_subscription_decodes_on_the_polling_thread(hub_and_peer) -> No
             lambda r: threads.append(threading.current_thread().name),
             deferred=True,
         )
+        small = f.subscribe(f.keys.leader_cmd, s.LeaderCommand, deferred=True, maxlen=8)
         assert sub.deferred
         assert _connected(f, ld)
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
@@ -227,6 +228,9 @@ def test_deferred_subscription_decodes_on_the_polling_thread(hub_and_peer) -> No
         # the arrival time is the delivery thread's, not the poll's
         assert before <= received.recv_ns < polled_at - 40_000_000
         assert dict(sub.counters[f.keys.leader_cmd].invalid) == {"malformed": 1}
+        # unpolled samples beyond maxlen: the oldest go, and are counted
+        assert small.overflowed == 21 - 8
+        assert [r.message.seq for r in small.drain()] == list(range(14, 21))
 
 
 def test_lockstep_subscription_is_never_deferred(hub_and_peer) -> None:
