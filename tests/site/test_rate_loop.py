@@ -16,9 +16,12 @@ def test_wall_clock_rate_does_not_drift() -> None:
     t0 = time.monotonic_ns()
     stats = loop.run(lambda k, d: starts.append(d), max_cycles=250)
     elapsed = time.monotonic_ns() - t0
-    # Deadlines are exactly t0 + k·period: no accumulation of sleep overshoot.
-    assert all(b - a == 2_000_000 for a, b in itertools.pairwise(starts))
-    assert 0.49e9 < elapsed < 0.56e9
+    # Deadlines are exactly t0 + k·period: no accumulation of sleep overshoot. A stall of the
+    # machine longer than two periods makes the loop skip cycles, on the same grid.
+    steps = [b - a for a, b in itertools.pairwise(starts)]
+    assert all(step > 0 and step % 2_000_000 == 0 for step in steps)
+    assert sum(step // 2_000_000 - 1 for step in steps) == stats.skipped
+    assert 0.49e9 < elapsed - stats.skipped * 2_000_000 < 0.56e9
     assert stats.cycles == 250
 
 
