@@ -207,22 +207,12 @@ class Subscription(Generic[M]):
         arrival = time.monotonic_ns()
         key = self._fixed_key or str(sample.key_expr)
         payload = sample.payload.to_bytes()
+        take = self._note if self.deferred else self._accept
         injector = self.site.injector
         if injector.unmodelled(key, "in"):
-            if self.deferred:
-                arrived = self._arrived
-                if len(arrived) == arrived.maxlen:
-                    self.overflowed += 1  # the oldest unpolled sample goes, counted
-                arrived.append((key, arrival, payload))
-            else:
-                self._accept(key, arrival, payload)
-        elif self.deferred:
-            arrived = self._arrived
-            injector.route(
-                key, "in", lambda: arrived.append((key, time.monotonic_ns(), payload)), arrival
-            )
-        else:
-            injector.route(key, "in", lambda: self._deliver(key, payload), arrival)
+            take(key, arrival, payload)
+        else:  # delayed or dropped by the network model: received when it releases it
+            injector.route(key, "in", lambda: take(key, time.monotonic_ns(), payload), arrival)
 
     def _counters(self, key: str) -> StreamCounters:
         counters = self.counters.get(key)
@@ -231,8 +221,12 @@ class Subscription(Generic[M]):
             self.site._register_counters(counters)
         return counters
 
-    def _deliver(self, key: str, payload: bytes) -> None:
-        self._accept(key, time.monotonic_ns(), payload)
+    def _note(self, key: str, recv_ns: int, payload: bytes) -> None:
+        """Deferred: keep the sample for `poll` (when full, the oldest goes, counted)."""
+        arrived = self._arrived
+        if len(arrived) == arrived.maxlen:
+            self.overflowed += 1
+        arrived.append((key, recv_ns, payload))
 
     def poll(self) -> None:
         """Decode and hand on the deferred samples that arrived, on the calling thread."""

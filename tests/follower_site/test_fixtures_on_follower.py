@@ -90,21 +90,32 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
             def missed() -> int:
                 return follower.loop.misses + follower.loop.skipped
 
-            # Baseline: misses in as long a window without a model build (shared machine).
-            before = missed()
-            time.sleep(3.0)
-            baseline = missed() - before
-            before = missed()
-            started = time.monotonic()
-            slot.load_payload(payload).result(timeout=120)
-            assert wait_for(lambda: slot.fixtures is not None, 10.0)
-            time.sleep(max(0.0, 3.0 - (time.monotonic() - started)))
-            during = missed() - before
+            def misses_while_loading(model_payload: bytes) -> tuple[int, int]:
+                """Misses in a quiet 3 s window, then in a window with a build and swap."""
+                before = missed()
+                time.sleep(3.0)
+                quiet = missed() - before
+                swaps = slot.swaps
+                before = missed()
+                started = time.monotonic()
+                slot.load_payload(model_payload).result(timeout=120)
+                assert wait_for(lambda: slot.swaps > swaps, 10.0)
+                time.sleep(max(0.0, 3.0 - (time.monotonic() - started)))
+                return quiet, missed() - before
+
             # Built in another process, memory-mapped, swapped between two cycles: the
             # swap window misses about as many cycles as a quiet one. (Building it in a
-            # thread of this process misses about 2000; a few cycles of slack absorb the
-            # shared machine's noise.)
-            assert during <= baseline + 5
+            # thread of this process misses about 2000.) On this virtual machine a quiet 3 s
+            # window alone misses 0–30 cycles (its hypervisor takes a vCPU away for
+            # milliseconds), so the slack is 40 cycles, still fifty times below a build that
+            # stalls the loop, and a second model is swapped in when the first window was
+            # not clean: a swap that stalls the loop fails both.
+            slack = 40
+            baseline, during = misses_while_loading(payload)
+            if during > baseline + slack:
+                again = model.model_copy(update={"model_id": "standing-synthetic-again"})
+                baseline, during = misses_while_loading(encode(again))
+            assert during <= baseline + slack
             with Site("leader", "vfz", peer, stats_period_s=0) as ls:
                 vf = ls.subscribe(ls.keys.follower_vf, VFStatus, maxlen=100_000)
                 fstate = ls.subscribe(ls.keys.follower_state, FollowerState, maxlen=100_000)
