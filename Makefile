@@ -48,7 +48,7 @@ test: kernels
 	PLEURA_VALIDATE_SEND=1 $(BIN)/pytest -q
 
 bench: kernels
-	@for b in wire record latency follower vf fit us teleop; do \
+	@for b in wire record latency follower vf fit us teleop study; do \
 		echo "== pleura bench $$b"; $(BIN)/pleura bench $$b || exit 1; \
 	done
 
