@@ -38,6 +38,9 @@ class Message(BaseModel):
     VERSION: ClassVar[str] = "1.0"
     HAS_BULK: ClassVar[bool] = False
     """True when a field holds a bulk array or a nested model (slow path in the codec)."""
+    SIM_TIMED: ClassVar[bool] = False
+    """True when the message has a `sim_time_ns` field (set on the lockstep clock): a
+    lockstep site then handles it at that simulated time, not when it arrives."""
 
     def __init_subclass__(cls, **kwargs: object) -> None:
         super().__init_subclass__(**kwargs)

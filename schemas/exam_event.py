@@ -10,13 +10,18 @@ from schemas.base import FiniteFloat, StreamMessage
 
 
 class ExamEvent(StreamMessage):
-    """`kind` is a dotted name, e.g. "exam.point_started", "safety.hold", "vf.on"."""
+    """`kind` is a dotted name, e.g. "exam.point_started", "safety.hold", "vf.on".
+
+    `sim_time_ns`: when it happened in simulated time, on the lockstep clock only (1.1).
+    """
 
     SCHEMA: ClassVar[str] = "pleura.ExamEvent"
-    VERSION: ClassVar[str] = "1.0"
+    VERSION: ClassVar[str] = "1.1"
+    SIM_TIMED: ClassVar[bool] = True
 
     site: str
     kind: str
     point: str | None = None
     detail: str = ""
     values: dict[str, FiniteFloat] = Field(default_factory=dict)
+    sim_time_ns: int | None = None

@@ -20,6 +20,7 @@ class FollowerState(StreamMessage):
 
     SCHEMA: ClassVar[str] = "pleura.FollowerState"
     VERSION: ClassVar[str] = "1.0"
+    SIM_TIMED: ClassVar[bool] = True
 
     echo_epoch: int = 0
     echo_seq: int = 0

@@ -19,6 +19,7 @@ class LeaderCommand(StreamMessage):
 
     SCHEMA: ClassVar[str] = "pleura.LeaderCommand"
     VERSION: ClassVar[str] = "1.0"
+    SIM_TIMED: ClassVar[bool] = True
 
     position: Vec3
     orientation: Quat

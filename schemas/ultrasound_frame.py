@@ -11,10 +11,14 @@ from schemas.bulk_array import BulkSpec
 
 
 class UltrasoundFrame(StreamMessage):
-    """Image rows are depth (top = probe face), columns the lateral axis (TCP x)."""
+    """Image rows are depth (top = probe face), columns the lateral axis (TCP x).
+
+    `sim_time_ns`: the simulated time the frame shows, on the lockstep clock only (1.1).
+    """
 
     SCHEMA: ClassVar[str] = "pleura.UltrasoundFrame"
-    VERSION: ClassVar[str] = "1.0"
+    VERSION: ClassVar[str] = "1.1"
+    SIM_TIMED: ClassVar[bool] = True
     HAS_BULK: ClassVar[bool] = True
 
     image: Annotated[np.ndarray, BulkSpec("u1", (None, None))]
@@ -26,3 +30,4 @@ class UltrasoundFrame(StreamMessage):
     pleura_visible_fraction: FiniteFloat = 0.0
     pleura_tilt_rad: FiniteFloat = 0.0
     valid: bool = False
+    sim_time_ns: int | None = None

@@ -17,11 +17,12 @@ class VFStatus(StreamMessage):
     `orientation_error` is ω_err, the axis-angle vector from the operator's reference to the
     constrained orientation (base frame, rad). `ideal_orientation` (w, x, y, z) is the
     Slerp-filtered ideal probe frame R^c the cones open about; None until the skin was in
-    reach (added in 1.1).
+    reach (added in 1.1). `sim_time_ns` is set on the lockstep clock only (added in 1.2).
     """
 
     SCHEMA: ClassVar[str] = "pleura.VFStatus"
-    VERSION: ClassVar[str] = "1.1"
+    VERSION: ClassVar[str] = "1.2"
+    SIM_TIMED: ClassVar[bool] = True
 
     enabled: bool = False
     position_active: bool = False
@@ -40,3 +41,4 @@ class VFStatus(StreamMessage):
     failed_solves: int = 0
     model_id: str = ""
     ideal_orientation: Quat | None = None
+    sim_time_ns: int | None = None

@@ -29,6 +29,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="leader",
         help="comma-separated sites the lockstep clock waits for (with --clock lockstep)",
     )
+    parser.add_argument(
+        "--lockstep-quantum",
+        type=int,
+        default=1,
+        metavar="CYCLES",
+        help="with --clock lockstep: cycles the follower runs per hand-off (default 1; see "
+        "docs/lockstep.md)",
+    )
+    parser.add_argument(
+        "--lockstep-lookahead",
+        type=int,
+        default=None,
+        metavar="CYCLES",
+        help="with --clock lockstep: cycles the leader's commands take to apply, at least the "
+        "quantum (default: the quantum; two quanta let leader and follower run in parallel)",
+    )
     parser.add_argument("--estop", action="store_true", help="start e-stopped (no motion)")
     parser.add_argument(
         "--skin",
@@ -97,9 +113,14 @@ def run(args: argparse.Namespace) -> int:
     from services.site.site import Site
 
     participants = [p for p in args.lockstep_participants.split(",") if p]
-    clock = clock_from_args(args, participants)
+    clock = clock_from_args(
+        args, participants, quantum=args.lockstep_quantum, lookahead=args.lockstep_lookahead
+    )
     injector = make_injector(args)
     delay_s, jitter_s = _expected_delay_s(args, injector, args.session)
+    lookahead_ns = getattr(clock, "lookahead_ns", 0)
+    if lookahead_ns:  # lockstep: commands apply one lookahead late (half of it per way)
+        delay_s += lookahead_ns / 2e9
     config = FollowerCoreConfig(
         safety=SafetyConfig(
             link=ConnectionQualityConfig(configured_delay_s=delay_s, configured_jitter_s=jitter_s)

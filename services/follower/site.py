@@ -208,16 +208,16 @@ class FollowerSite:
             self.max_force_n = force
         for transition in result.transitions:
             self.site.event(transition.event_kind, detail=transition.reason)
+        sim_time = deadline_ns if self._lockstep else None
         self._state.send(
-            **self.core.gate.echo(now),
-            **result.follower_state_fields(),
-            sim_time_ns=deadline_ns if self._lockstep else None,
+            **self.core.gate.echo(now), **result.follower_state_fields(), sim_time_ns=sim_time
         )
         fixtures = self.fixtures
         if fixtures is not None and fixtures.last is not None:
-            self._vf.send(**fixtures.last.status_fields())
+            self._vf.send(**fixtures.last.status_fields(), sim_time_ns=sim_time)
         else:
-            self._vf.send(enabled=bool(fixtures is not None and fixtures.enabled))
+            self._vf.send(enabled=bool(fixtures is not None and fixtures.enabled),
+                          sim_time_ns=sim_time)  # fmt: skip
 
     def _fail(self, what: str, estop: bool) -> None:
         self.failures += 1

@@ -7,7 +7,6 @@ echo of its commands.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,7 +131,7 @@ class LeaderSite:
             "echo_epoch": s.epoch,
             "echo_seq": s.seq,
             "echo_send_time_ns": s.send_time_ns,
-            "echo_age_ns": time.monotonic_ns() - echo.recv_ns,
+            "echo_age_ns": self.site.clock.now_ns() - echo.recv_ns,
         }
         self.device.render(self.renderer.wrench(t), t)
         self._cmd.send(

@@ -11,6 +11,9 @@ For simulated lockstep time pass `scheduler=SteppedDelayLine()`, route with the 
 time and call `scheduler.run_until(now)` as the clock advances; the decisions do not depend
 on the scheduler, so a seeded run gives the same decisions on either.
 
+On the lockstep clock a site does not route through here at all: its subscriptions ask
+`sim_release` for a simulated release time and hold the message (SimTimeHold).
+
 Rule changes at run time (`set_rules`) take effect for the next sample. An order-preserving
 stream stays a FIFO across a change: a sample never overtakes one still in flight under the
 old rule (a drop from 250 ms to 0 ms therefore drains the 250 ms backlog first). The random
@@ -184,6 +187,24 @@ class NetworkInjector:
                 deliver()
                 return
         self._route_modelled(stream, deliver, now_ns)  # type: ignore[arg-type]
+
+    def sim_release(self, key: str, direction: Direction, sent_ns: int) -> int | None:
+        """Simulated time (lockstep): when the key's model releases a sample sent at
+        `sent_ns` (itself when unmodelled), or None when it drops it. Nothing is scheduled:
+        the caller holds the sample until its clock gets there (see SimTimeHold). Called in
+        each key's arrival order, so a seeded run decides the same on every run."""
+        stream = self._tables[direction].get(key, _UNRESOLVED)
+        if stream is _UNRESOLVED:
+            stream = self._resolve(key, direction)
+        if stream is None:
+            return sent_ns
+        with stream.lock:  # type: ignore[union-attr]
+            release = stream.model.decide(sent_ns)  # type: ignore[union-attr]
+            if release is None:
+                stream.dropped += 1  # type: ignore[union-attr]
+            elif release > sent_ns:
+                stream.delayed += 1  # type: ignore[union-attr]
+        return release
 
     def _route_modelled(self, stream: _Stream, deliver: Callable[[], None], now_ns: int) -> None:
         # Fetch (or start) the timer before taking the stream lock: lock order is always

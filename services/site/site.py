@@ -43,6 +43,7 @@ from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
 from services.site.qos import StreamKind, publisher_qos, stream_kind
 from services.site.sequence_tracker import SequenceTracker, SeqVerdict
+from services.site.sim_time_hold import SimTimeHold
 from services.site.zenoh_config import TransportOptions, open_session
 
 log = logging.getLogger("pleura.site")
@@ -147,7 +148,11 @@ class Publisher(Generic[M]):
             self.seq += 1
             fields["epoch"] = self.site.epoch
             fields["seq"] = self.seq
-            fields["send_time_ns"] = time.monotonic_ns()
+            site = self.site
+            # On a lockstep clock every time a site reports is simulated (RTTs included).
+            fields["send_time_ns"] = (
+                time.monotonic_ns() if site.sim_hold is None else site.clock.now_ns()
+            )
 
     def put(self, message: M) -> None:
         payload = encode(message)
@@ -209,7 +214,8 @@ class Subscription(Generic[M]):
         payload = sample.payload.to_bytes()
         take = self._note if self.deferred else self._accept
         injector = self.site.injector
-        if injector.unmodelled(key, "in"):
+        if self.site.sim_hold is not None or injector.unmodelled(key, "in"):
+            # (on the lockstep clock the network model acts in simulated time: `_accept`)
             take(key, arrival, payload)
         else:  # delayed or dropped by the network model: received when it releases it
             injector.route(key, "in", lambda: take(key, time.monotonic_ns(), payload), arrival)
@@ -253,6 +259,28 @@ class Subscription(Generic[M]):
                 return
         counters.on_valid(recv_ns)
         received = Received(message, key, recv_ns, verdict)  # type: ignore[arg-type]
+        hold = self.site.sim_hold
+        sim_time = getattr(message, "sim_time_ns", None) if hold is not None else None
+        if sim_time is not None and message.SIM_TIMED:
+            # Lockstep: handled at its simulated due time, by the clock, on the loop thread.
+            assert hold is not None
+            due = self.site.injector.sim_release(key, "in", sim_time)
+            if due is None:
+                hold.dropped += 1
+            else:
+                due += hold.lag_ns(message.epoch)  # type: ignore[attr-defined]
+                received.recv_ns = due  # received, in simulated time, when it is due
+                hold.hold(due, sim_time, key, message.seq,  # type: ignore[attr-defined]
+                          lambda: self._hand_on(received))  # fmt: skip
+        else:
+            self._hand_on(received)
+        if stream:  # after the hold took it: a lockstep clock waiting on this may go on
+            delivered = counters.delivered
+            delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
+
+    def _hand_on(self, received: Received[M]) -> None:
+        if self.closed:
+            return
         self._latest = received
         if self.handler is not None:
             try:
@@ -260,14 +288,11 @@ class Subscription(Generic[M]):
             except Exception:  # a handler bug must not kill the delivery thread
                 self.handler_errors += 1
                 if self.handler_errors <= 3 or self.handler_errors % 1000 == 0:
-                    log.exception("handler for %s failed (#%d)", key, self.handler_errors)
+                    log.exception("handler for %s failed (#%d)", received.key, self.handler_errors)
         else:
             if len(self._queue) == self._queue.maxlen:
                 self.overflowed += 1
             self._queue.append(received)
-        if stream:
-            delivered = counters.delivered
-            delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
 
     def drain(self) -> list[Received[M]]:
         """Every queued message since the last drain, oldest first."""
@@ -360,6 +385,8 @@ class Site:
         self._stats_thread: threading.Thread | None = None
         self.extra_statistics: Callable[[], dict[str, Any]] | None = None
         self._settings_message: SiteSettings | None = None
+        self.sim_hold: SimTimeHold | None = None
+        """On a lockstep clock: where simulated-time messages wait for their due time."""
 
     # -- lifetime ---------------------------------------------------------------------
     def open(self) -> Site:
@@ -408,6 +435,18 @@ class Site:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def enable_sim_hold(self, driver_epoch: int | None, lag_peer_ns: int) -> SimTimeHold:
+        """Lockstep: hold simulated-time messages until they are due (see SimTimeHold); the
+        injected network model then acts in simulated time, on what this site receives."""
+        outgoing = [r.key_expr for r in self.injector.rules if r.direction == "out"]
+        if outgoing:
+            raise ValueError(
+                f"network rules on sent samples ({', '.join(outgoing)}) are not simulated on "
+                "the lockstep clock: give them to the receiving site (direction in)"
+            )
+        self.sim_hold = SimTimeHold(self.epoch, driver_epoch, lag_peer_ns)
+        return self.sim_hold
+
     # -- streams ----------------------------------------------------------------------
     def publisher(self, key: str, cls: type[M], kind: StreamKind | None = None) -> Publisher[M]:
         """A publisher of `cls` on `key`, with the QoS of the key's stream kind by default."""
@@ -440,9 +479,11 @@ class Site:
     ) -> ExamEvent:
         """Publish an exam or safety event on the session's event key."""
         publisher = self.publisher(self.keys.exam_events, ExamEvent, StreamKind.EVENT)
+        sim_time = self.clock.now_ns() if self.sim_hold is not None else None
         return publisher.publish(
-            site=self.name, kind=kind, detail=detail, point=point, values=values
-        )
+            site=self.name, kind=kind, detail=detail, point=point, values=values,
+            sim_time_ns=sim_time,
+        )  # fmt: skip
 
     def query_latest(self, key: str, cls: type[M], timeout_s: float = 2.0) -> M | None:
         """Ask a `latest` queryable (late joiners); None if nobody answered in time."""

@@ -51,15 +51,23 @@ def transport_from_args(args: argparse.Namespace, site: str) -> TransportOptions
     return options
 
 
-def clock_from_args(args: argparse.Namespace, participants: list[str] | None = None):
-    """The site's clock; `participants` makes this site the lockstep driver."""
+def clock_from_args(
+    args: argparse.Namespace,
+    participants: list[str] | None = None,
+    quantum: int = 1,
+    lookahead: int | None = None,
+):
+    """The site's clock; `participants` makes this site the lockstep driver (running
+    `quantum` cycles per hand-off, a participant's outputs applying `lookahead` cycles late)."""
     from services.site.clock import WallClock
     from services.site.lockstep import LockstepDriver, LockstepParticipant
 
     if args.clock == "wall":
         return WallClock()
     if participants is not None:
-        return LockstepDriver(participants, period_ns=1_000_000)
+        return LockstepDriver(
+            participants, period_ns=1_000_000, quantum=quantum, lookahead=lookahead
+        )
     return LockstepParticipant()
 
 

@@ -6,6 +6,8 @@ import argparse
 from datetime import datetime
 from pathlib import Path
 
+from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     study = subparsers.add_parser(
@@ -24,7 +26,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--lambda", dest="tube_lambda", type=float, default=None, help="model error: tube λ"
     )
     study.add_argument(
-        "--delay", default=None, help="one-way delay, e.g. 50ms (refused for now: docs/study.md)"
+        "--delay",
+        default=None,
+        help="injected one-way delay of the leader's commands, in simulated time, e.g. 50ms "
+        "(on top of the lockstep lookahead)",
+    )
+    study.add_argument(
+        "--lockstep-quantum",
+        type=int,
+        default=LOCKSTEP_QUANTUM,
+        metavar="CYCLES",
+        help=f"cycles per lockstep hand-off (default {LOCKSTEP_QUANTUM}; docs/study.md)",
+    )
+    study.add_argument(
+        "--lockstep-lookahead",
+        type=int,
+        default=LOCKSTEP_LOOKAHEAD,
+        metavar="CYCLES",
+        help="cycles (ms) the leader's commands take to reach the simulated robot, at least "
+        f"the quantum (default {LOCKSTEP_LOOKAHEAD})",
     )
     study.add_argument("--budget", type=float, default=120.0, help="seconds per point")
     study.add_argument("--jobs", type=int, default=1, help="trials in parallel")
@@ -45,13 +65,13 @@ def run_study(args: argparse.Namespace) -> int:
     from services.study.study_run import run_study as run
 
     if args.delay:
-        # The sites' injectors release delayed samples on a wall-clock thread even on the
-        # lockstep clock (NetworkInjector's own scheduler; SteppedDelayLine is not wired to
-        # the lockstep clock), and the driver waits for every announced sample: the delay
-        # would vanish from simulated time and only slow the run down.
+        from services.site.network_options import parse_duration_ms
+
+        parse_duration_ms(args.delay, "--delay")  # a clear error before any trial starts
+    if not 1 <= args.lockstep_quantum <= args.lockstep_lookahead:
         raise ValueError(
-            "--delay is not simulated on the lockstep clock yet (the sites' delay lines run "
-            "on wall time); run delay studies live with `pleura demo --delay`"
+            f"--lockstep-quantum {args.lockstep_quantum} must be at least 1 and at most "
+            f"--lockstep-lookahead {args.lockstep_lookahead}"
         )
     names = (
         tuple(n.strip() for n in args.patient_names.split(",") if n.strip())
@@ -67,7 +87,11 @@ def run_study(args: argparse.Namespace) -> int:
         rib_offset_mm=args.rib_offset_mm,
         tube_lambda=args.tube_lambda,
         delay=args.delay,
-        extra={"budget_s": args.budget},
+        extra={
+            "budget_s": args.budget,
+            "lockstep_quantum": args.lockstep_quantum,
+            "lockstep_lookahead": args.lockstep_lookahead,
+        },
     )
     out = args.out or Path("runs") / f"study-{datetime.now():%Y%m%d-%H%M%S}"
     trials = design.trials()

@@ -11,7 +11,7 @@ from pathlib import Path
 from services.study.design import StudyDesign, Trial
 from services.study.patients import fitted, served_model, synthesised
 from services.study.results_table import to_csv, trial_rows
-from services.study.trial_run import run_trial
+from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
 
 
 def run_study(
@@ -52,6 +52,8 @@ def run_study(
                 points=design.points,
                 delay=design.delay,
                 budget_s=budget_s,
+                quantum=design.extra.get("lockstep_quantum", LOCKSTEP_QUANTUM),
+                lookahead=design.extra.get("lockstep_lookahead", LOCKSTEP_LOOKAHEAD),
             )
             if run.result is not None or not (run.wall_s == 0 or "stalled" in (run.error or "")):
                 break  # retried: a stack that did not come up, a lockstep stall

@@ -18,6 +18,12 @@ import psutil
 
 from services.demo.stack import SiteProcesses
 
+LOCKSTEP_QUANTUM = 5
+"""Cycles the follower runs per lockstep hand-off in a trial (see services/site/lockstep.py)."""
+LOCKSTEP_LOOKAHEAD = 10
+"""Cycles (ms of simulated time) a leader's command takes to apply in a trial: two quanta,
+so the follower runs one quantum while the leader runs the previous one."""
+
 _RESULT = re.compile(r"^exam result: (\{.*\})\s*$", re.M)
 _CYCLES = re.compile(r"leader: (\d+) cycles")
 
@@ -65,6 +71,8 @@ def run_trial(
     delay: str | None = None,
     budget_s: float = 120.0,
     record: bool = True,
+    quantum: int = LOCKSTEP_QUANTUM,
+    lookahead: int | None = LOCKSTEP_LOOKAHEAD,
     extra_sites: dict[str, list[str]] | None = None,
 ) -> TrialRun:
     """Run one lockstep exam and return its ExamResult (as a dict), simulated and wall
@@ -78,6 +86,9 @@ def run_trial(
     peer = stack.peer_args
     follower = ["-v", "follower", *lock, "--listen", stack.hub, "--skin", str(subject)]
     follower += ["--vf", vf, "--lockstep-participants", "leader,ultrasound"]
+    follower += ["--lockstep-quantum", str(quantum)]
+    if lookahead is not None:
+        follower += ["--lockstep-lookahead", str(lookahead)]
     if delay:
         follower += ["--delay", delay]
     leader = ["leader", *lock, *peer, "--device", "virtual-operator", "--profile", profile]

@@ -9,8 +9,9 @@ frame verdict and `us.valid_acquisition` once the valid frames have lasted 2 s.
 
 Out of contact the frames are still published, with an all-zero image. Before the first
 FollowerState, and while the last one is older than `state_timeout_s` (wall clock; the
-follower has stopped), nothing is published. With the lockstep clock the loop runs every
-tick and renders every `period / tick` ticks, so frames and events follow simulated time.
+follower has stopped), nothing is published. With the lockstep clock the loop runs at the
+frame rate of simulated time: frames and events follow simulated time, each frame shows the
+follower's state of its own instant, and the ticks in between are only acknowledged.
 """
 
 from __future__ import annotations
@@ -24,14 +25,12 @@ import numpy as np
 from schemas import FollowerState, UltrasoundFrame
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
+from services.site.sim_time_ring import SimTimeRing
 from services.site.site import Site
 from services.ultrasound.acquisition_hold import AcquisitionHold
 from services.ultrasound.simulator import UltrasoundSimulator
 
 log = logging.getLogger("pleura.ultrasound")
-
-LOCKSTEP_TICK_NS = 1_000_000
-"""The follower's lockstep period (its 1 kHz cycle)."""
 
 
 class UltrasoundSite:
@@ -47,14 +46,22 @@ class UltrasoundSite:
         self.period_ns = round(1e9 / rate_hz)
         self.state_timeout_ns = round(state_timeout_s * 1e9)
         self.lockstep = site.clock.name == "lockstep"
-        loop_ns = LOCKSTEP_TICK_NS if self.lockstep else self.period_ns
-        self.render_every = max(1, round(self.period_ns / loop_ns))
         # No GIL switch-interval change: this process has no 1 kHz thread to protect.
-        self.loop = FixedRateLoop(loop_ns, site.clock, switch_interval_s=None)
+        self.loop = FixedRateLoop(self.period_ns, site.clock, switch_interval_s=None)
         self.hold = AcquisitionHold(simulator.rule)
         # Newest state only, pulled at the frame rate: 1 kHz of Python callbacks cost this
-        # process as much as rendering did.
-        self._states = site.subscribe_latest(site.keys.follower_state, FollowerState)
+        # process as much as rendering did. On the lockstep clock, the state of the frame's
+        # own simulated instant (the follower may be a lookahead ahead).
+        self._states = (
+            None
+            if self.lockstep
+            else site.subscribe_latest(site.keys.follower_state, FollowerState)
+        )
+        self._instants = (
+            SimTimeRing(site.session, site.keys.follower_state, FollowerState)
+            if self.lockstep
+            else None
+        )
         self._frames = site.publisher(site.keys.follower_us, UltrasoundFrame, StreamKind.BULK)
         site.extra_statistics = self.loop.link_statistics_fields
         self.synthesis_ns: list[int] = []
@@ -65,15 +72,18 @@ class UltrasoundSite:
         self.last_frame = None
 
     def cycle(self, k: int, deadline_ns: int) -> None:
-        if k % self.render_every:
-            return
-        received = self._states.latest()
-        if received is None:
-            return
-        if not self.lockstep and time.monotonic_ns() - received.recv_ns > self.state_timeout_ns:
+        if self._instants is not None:
+            state = self._instants.at(deadline_ns, stopped=lambda: self.loop.stopped)
+        else:
+            assert self._states is not None
+            received = self._states.latest()
+            if received is None or time.monotonic_ns() - received.recv_ns > self.state_timeout_ns:
+                return
+            state = received.message
+        if state is None:
             return
         try:
-            self._render(received.message, deadline_ns)
+            self._render(state, deadline_ns)
         except Exception:  # an imaging bug must not end the site
             self.failures += 1
             if self.failures <= 3 or self.failures % 1000 == 0:
@@ -97,6 +107,7 @@ class UltrasoundSite:
             pleura_visible_fraction=v.visible_fraction,
             pleura_tilt_rad=v.tilt_rad,
             valid=v.valid,
+            sim_time_ns=t_ns if self.lockstep else None,
         )
         self.published += 1
         self.in_contact += v.in_contact

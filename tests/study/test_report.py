@@ -80,6 +80,9 @@ def test_report_refuses_a_folder_without_results(tmp_path: Path):
     assert main(["report", str(tmp_path)]) == 2
 
 
-def test_study_refuses_a_delay_it_cannot_simulate(capsys):
-    assert main(["study", "--patients", "1", "--delay", "50ms"]) == 2
-    assert "lockstep" in capsys.readouterr().err
+def test_study_refuses_a_bad_delay_and_a_lookahead_short_of_the_quantum(capsys):
+    assert main(["study", "--patients", "1", "--delay", "fifty"]) == 2
+    assert "--delay" in capsys.readouterr().err
+    assert main(["study", "--patients", "1", "--lockstep-quantum", "8",
+                 "--lockstep-lookahead", "4"]) == 2  # fmt: skip
+    assert "--lockstep-lookahead" in capsys.readouterr().err

@@ -55,7 +55,7 @@ def test_small_vectors_are_plain_float_arrays_and_bulk_arrays_raw_bytes() -> Non
     assert raw["probe_position"] == [0.5, -0.1, 0.4]
     assert raw["image"]["dtype"] == "|u1" and raw["image"]["shape"] == [3, 4]
     assert isinstance(raw["image"]["data"], bytes) and len(raw["image"]["data"]) == 12
-    assert raw["_schema"] == "pleura.UltrasoundFrame" and raw["_v"] == "1.0"
+    assert raw["_schema"] == "pleura.UltrasoundFrame" and raw["_v"] == s.UltrasoundFrame.VERSION
 
 
 def _cmd_fields() -> dict:

@@ -1,0 +1,81 @@
+"""The sample of one simulated instant from a fast stream, for a slow lockstep consumer.
+
+The ultrasound renders 25 frames per simulated second from the follower's 1 kHz state; on
+the lockstep clock each frame must show the state of its own instant, though the follower may
+already have published a lookahead further. A held subscription would do, but decoding 1000
+states per simulated second cost that process more than its rendering. Here Zenoh keeps the
+raw samples in its ring (no Python per sample), and `at(t)` decodes only the few a binary
+search over them needs. The samples of one sender arrive in order, one per instant.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import deque
+from typing import Generic, TypeVar
+
+import zenoh
+
+from schemas import Message, PayloadError, decode
+
+log = logging.getLogger("pleura.site")
+
+M = TypeVar("M", bound=Message)
+
+
+class SimTimeRing(Generic[M]):
+    """`at(t)`: the message whose `sim_time_ns` is t (waiting for it to arrive)."""
+
+    def __init__(self, session: zenoh.Session, key: str, cls: type[M], capacity: int = 1024):
+        self.key = key
+        self.cls = cls
+        self.invalid = 0
+        self.missing = 0
+        """Instants asked for that no sample had (the sender skipped or was replaced)."""
+        self._raw: deque[bytes] = deque()
+        self._subscriber = session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
+
+    def _pull(self) -> None:
+        while (sample := self._subscriber.try_recv()) is not None:
+            self._raw.append(sample.payload.to_bytes())
+
+    def _time_of(self, i: int) -> int:
+        """Simulated time of the i-th raw sample (-1 for one that does not decode)."""
+        try:
+            message = decode(self._raw[i], self.cls)
+        except PayloadError as exc:
+            self.invalid += 1
+            if self.invalid <= 5:
+                log.warning("dropped payload on %s: %s", self.key, exc)
+            return -1
+        sim_time = getattr(message, "sim_time_ns", None)
+        return -1 if sim_time is None else int(sim_time)
+
+    def at(self, t_ns: int, timeout_s: float = 30.0, stopped=lambda: False) -> M | None:
+        """The message of simulated time `t_ns`; samples before it are dropped. None when
+        none has that time (counted in `missing`), on timeout or once `stopped()`."""
+        waited = time.monotonic()
+        self._pull()
+        while not self._raw or self._time_of(len(self._raw) - 1) < t_ns:
+            if stopped() or time.monotonic() - waited > timeout_s:
+                return None
+            time.sleep(0.0001)
+            self._pull()
+        lo, hi = 0, len(self._raw) - 1  # the newest is at or after t: search the first >= t
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if self._time_of(mid) < t_ns:
+                lo = mid + 1
+            else:
+                hi = mid
+        for _ in range(lo):
+            self._raw.popleft()
+        message = decode(self._raw[0], self.cls)
+        if getattr(message, "sim_time_ns", None) != t_ns:
+            self.missing += 1
+            return None
+        return message
+
+    def undeclare(self) -> None:
+        self._subscriber.undeclare()
