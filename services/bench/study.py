@@ -1,13 +1,16 @@
 """`pleura bench study`: how fast the study's lockstep stack runs, and the live loop with the GUI.
 
 1. One exam point (R2, expert, VF on) on the default patient, every site a process on the
-   lockstep clock, as `pleura study` runs a trial: sim_speedup = simulated seconds of the
-   exam per wall second (target ≥ 2).
+   lockstep clock, as `pleura study` runs a trial (quantum 5, lookahead 10 cycles):
+   sim_speedup = simulated seconds of the exam per wall second (target ≥ 2). The same
+   without the recorder, and the plain lockstep (quantum 1, lookahead 1: the sites take
+   turns every cycle) as the baseline of the ratio.
 2. The same point live (wall clock) for `seconds`, with the web GUI process (`pleura gui`)
    subscribed to the session: follower_miss_pct_with_gui from the follower's 1 Hz loop
    statistics in the recording while the leader ran. No browser is attached here (no
    Chromium run); null where `services/gui` is absent.
-Last line: JSON {sim_speedup, follower_miss_pct_with_gui}.
+Last line: JSON {sim_speedup, follower_miss_pct_with_gui, plain_sim_speedup, ratio_to_plain,
+sim_speedup_unrecorded, quantum, lookahead}.
 """
 
 from __future__ import annotations
@@ -22,20 +25,29 @@ from services.bench.teleop import fitted_model, loop_windows
 from services.demo.cli import default_patient
 from services.demo.stack import SiteProcesses
 from services.site.zenoh_config import free_loopback_port
-from services.study.trial_run import run_trial
+from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
 
 POINT = ("right_ics2_mcl",)
 
 
-def lockstep_speedup(subject: Path, model: Path, run_dir: Path, record: bool = True) -> dict:
+def lockstep_speedup(
+    subject: Path,
+    model: Path,
+    run_dir: Path,
+    record: bool = True,
+    quantum: int = LOCKSTEP_QUANTUM,
+    lookahead: int = LOCKSTEP_LOOKAHEAD,
+) -> dict:
     run = run_trial(
         run_dir, "bench-study-lockstep", subject=subject, model=model, vf="on",
-        profile="expert", seed=1, points=POINT, record=record,
+        profile="expert", seed=1, points=POINT, record=record, quantum=quantum,
+        lookahead=lookahead,
     )  # fmt: skip
     if run.result is None:
         raise RuntimeError(f"the lockstep trial failed ({run.error}); see {run_dir}")
     cpu = ", ".join(f"{n} {v:.0f}" for n, v in (run.cpu_pct or {}).items())
-    print(f"  CPU % of one core over the exam{'' if record else ' (no recorder)'}: {cpu}")
+    what = f"quantum {quantum}, lookahead {lookahead}" + ("" if record else ", no recorder")
+    print(f"  CPU % of one core over the exam ({what}): {cpu}")
     return {"sim_s": run.sim_s, "wall_s": run.wall_s, "sim_speedup": run.speedup}
 
 
@@ -75,10 +87,13 @@ def run(seconds: float = 30.0, out: Path | None = None) -> dict:
     subject = default_patient(Path("runs"))
     model = fitted_model(subject)
     root = Path(out or tempfile.mkdtemp(prefix="pleura-bench-study-"))
+    plain = lockstep_speedup(subject, model, root / "lockstep-plain", quantum=1, lookahead=1)
+    print(f"  plain lockstep (turns every cycle): sim_speedup {plain['sim_speedup']:.3f}")
     lock = lockstep_speedup(subject, model, root / "lockstep")
+    ratio = lock["sim_speedup"] / plain["sim_speedup"]
     print(
         f"  lockstep: one exam point, {lock['sim_s']:.1f} s simulated in {lock['wall_s']:.1f} s "
-        f"wall: sim_speedup {lock['sim_speedup']:.3f} (target >= 2)"
+        f"wall: sim_speedup {lock['sim_speedup']:.3f} (target >= 2), {ratio:.2f}x the plain one"
     )
     bare = lockstep_speedup(subject, model, root / "lockstep-unrecorded", record=False)
     print(f"  lockstep without the recorder: sim_speedup {bare['sim_speedup']:.3f}")
@@ -90,6 +105,14 @@ def run(seconds: float = 30.0, out: Path | None = None) -> dict:
             f"  live {seconds:.0f} s with the GUI process subscribed (no browser attached): "
             f"follower misses {miss:.3f} % (target <= 0.1)"
         )
-    result = {"sim_speedup": lock["sim_speedup"], "follower_miss_pct_with_gui": miss}
+    result = {
+        "sim_speedup": lock["sim_speedup"],
+        "follower_miss_pct_with_gui": miss,
+        "plain_sim_speedup": plain["sim_speedup"],
+        "ratio_to_plain": ratio,
+        "sim_speedup_unrecorded": bare["sim_speedup"],
+        "quantum": LOCKSTEP_QUANTUM,
+        "lookahead": LOCKSTEP_LOOKAHEAD,
+    }
     print(json.dumps(result))
     return result
