@@ -64,6 +64,7 @@ def answer_network_query(site: Site, query: zenoh.Query) -> None:
     if payload:
         try:
             rules = parse_rules(payload)
+            site.check_rules_for_clock(rules)
             site.injector.set_rules(rules)
         except (PayloadError, ValidationError, ValueError) as exc:
             query.reply_err(f"bad network settings: {exc}")

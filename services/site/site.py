@@ -438,14 +438,22 @@ class Site:
     def enable_sim_hold(self, driver_epoch: int | None, lag_peer_ns: int) -> SimTimeHold:
         """Lockstep: hold simulated-time messages until they are due (see SimTimeHold); the
         injected network model then acts in simulated time, on what this site receives."""
-        outgoing = [r.key_expr for r in self.injector.rules if r.direction == "out"]
-        if outgoing:
+        self.sim_hold = SimTimeHold(self.epoch, driver_epoch, lag_peer_ns)
+        try:
+            self.check_rules_for_clock(self.injector.rules)
+        except ValueError:
+            self.sim_hold = None
+            raise
+        return self.sim_hold
+
+    def check_rules_for_clock(self, rules: list[Any]) -> None:
+        """On the lockstep clock only rules on received samples are simulated."""
+        outgoing = [r.key_expr for r in rules if r.direction == "out"]
+        if self.sim_hold is not None and outgoing:
             raise ValueError(
                 f"network rules on sent samples ({', '.join(outgoing)}) are not simulated on "
                 "the lockstep clock: give them to the receiving site (direction in)"
             )
-        self.sim_hold = SimTimeHold(self.epoch, driver_epoch, lag_peer_ns)
-        return self.sim_hold
 
     # -- streams ----------------------------------------------------------------------
     def publisher(self, key: str, cls: type[M], kind: StreamKind | None = None) -> Publisher[M]:

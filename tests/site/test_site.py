@@ -240,3 +240,21 @@ def test_lockstep_subscription_is_never_deferred(hub_and_peer) -> None:
     with Site("follower", "t", hub, stats_period_s=0, clock=LockstepClock()) as f:
         sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand, deferred=True)
         assert not sub.deferred  # lockstep waits for delivery before the loop may run
+
+
+def test_lockstep_refuses_network_rules_on_sent_samples() -> None:
+    import pytest
+
+    from schemas.link_statistics import LatencyRule
+    from services.site.network_injector import NetworkInjector
+
+    out = LatencyRule(key_expr="pleura/t/**", direction="out", delay_ms=5.0)
+    site = Site("leader", "t", injector=NetworkInjector([out]), stats_period_s=0)
+    with pytest.raises(ValueError, match="sent samples"):
+        site.enable_sim_hold(None, 0)
+    assert site.sim_hold is None
+    site.injector.set_rules([out.model_copy(update={"direction": "in"})])
+    assert site.enable_sim_hold(None, 0) is site.sim_hold  # received samples: simulated
+    with pytest.raises(ValueError, match="sent samples"):
+        site.check_rules_for_clock([out])  # what `pleura net set` is checked against
+    site.injector.close()
