@@ -163,7 +163,12 @@ def _device_and_exam(args: argparse.Namespace, site):
         from schemas import GuiInput
         from services.leader.browser_device import BrowserDevice
 
-        return BrowserDevice(site.subscribe_latest(site.keys.leader_gui_input, GuiInput)), None
+        device = BrowserDevice(site.subscribe_latest(site.keys.leader_gui_input, GuiInput))
+        if not args.exam:
+            return device, None
+        # A person runs the exam: the GUI shows the point, its timer and the verdicts.
+        truth = _ground_truth(args.subject)
+        return device, _exam_runner(args, site, None, truth, operator_name="person")
     if args.device == "replay":
         from services.leader.leader_recording import read_leader_commands
         from services.leader.replay_device import ReplayDevice
@@ -176,26 +181,14 @@ def _device_and_exam(args: argparse.Namespace, site):
 
 
 def _virtual_operator(args: argparse.Namespace, site):
-    import numpy as np
 
     from schemas import AnatomyModel
-    from services.exam.points import parse_points
-    from services.exam.protocol import ExamPlan
-    from services.exam.runner import ExamRunner
-    from services.leader.operator_belief import OperatorBelief, ground_truth_points
+    from services.leader.operator_belief import OperatorBelief
     from services.leader.operator_profile import load_profile
     from services.leader.virtual_operator import VirtualOperator
 
     profile = load_profile(args.profile)
-    truth = None
-    if args.subject is not None:
-        folder = (
-            args.subject / "ground_truth"
-            if (args.subject / "ground_truth").is_dir()
-            else args.subject
-        )
-        with np.load(folder / "anatomy.npz") as data:
-            truth = ground_truth_points(data)
+    truth = _ground_truth(args.subject)
     if args.vf == "on":
         import time
 
@@ -215,16 +208,39 @@ def _virtual_operator(args: argparse.Namespace, site):
     operator = VirtualOperator(belief, profile, seed=args.seed)
     if not args.exam:
         return operator, None
+    name = profile.name if hasattr(profile, "name") else str(args.profile)
+    return operator, _exam_runner(args, site, operator, truth, operator_name=name)
+
+
+def _ground_truth(subject: Path | None):
+    """name → (position, inward normal) of the simulated patient's exam points, or None."""
+    if subject is None:
+        return None
+    import numpy as np
+
+    from services.leader.operator_belief import ground_truth_points
+
+    folder = subject / "ground_truth" if (subject / "ground_truth").is_dir() else subject
+    with np.load(folder / "anatomy.npz") as data:
+        return ground_truth_points(data)
+
+
+def _exam_runner(args: argparse.Namespace, site, operator, truth, operator_name: str):
+    """The exam protocol, stepped from the leader's loop. `operator` None: a person holds
+    the device. Without `--subject` any valid acquisition counts (nothing to score against)."""
+    from services.exam.points import parse_points
+    from services.exam.protocol import ExamPlan
+    from services.exam.runner import ExamRunner
+
     plan = ExamPlan(parse_points(args.points), budget_s=args.budget)
     scoring = None if truth is None else {name: p for name, (p, _) in truth.items()}
-    exam = ExamRunner(
+    return ExamRunner(
         site,
         operator,
         plan,
         vf_enabled=args.vf == "on",
         exam_id=f"{args.session}-{site.epoch:x}",
         scoring_points=scoring,
-        operator_name=profile.name if hasattr(profile, "name") else str(args.profile),
+        operator_name=operator_name,
         seed=args.seed,
     )
-    return operator, exam

@@ -88,3 +88,40 @@ def test_a_quiet_gui_releases_the_clutch() -> None:
     inputs.now = int(1.1e9)  # no new input for 1.1 s
     assert not device.read(0).engaged
     assert math.isfinite(device.read(0).position[0])
+
+
+def test_a_person_runs_the_exam_protocol_with_the_browser_device(hub_and_peer) -> None:
+    """`pleura leader --device browser --exam`: the protocol runs without a virtual
+    operator; the GUI learns the current point from the exam events it publishes."""
+    import argparse
+
+    from pleura_testing import wait_for
+
+    from services.leader.cli import _device_and_exam, register
+    from services.site.site import Site
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    args = parser.parse_args(
+        ["leader", "--session", "bx", "--device", "browser", "--exam", "--points", "R2,L4"]
+    )
+    hub, peer = hub_and_peer
+    with Site("gui", "bx", hub, stats_period_s=0) as gui, Site(
+        "leader", "bx", peer, stats_period_s=0
+    ) as site:
+        events = gui.subscribe(gui.keys.exam_events, s.ExamEvent)
+        device, exam = _device_and_exam(args, site)
+        assert isinstance(device, BrowserDevice)
+        assert exam is not None and exam.operator is None
+        assert exam.protocol.plan.points == ("right_ics2_mcl", "left_ics4_mcl")
+        assert wait_for(lambda: len(gui.session.info.peers_zid()) > 0)
+        exam.start(0)
+        got: list = []
+
+        def point_started() -> bool:
+            got.extend(r.message for r in events.drain())
+            return any(e.kind == "exam.point_started" for e in got)
+
+        assert wait_for(point_started, 5.0)
+        started = [e for e in got if e.kind == "exam.point_started"]
+        assert [e.point for e in started] == ["right_ics2_mcl"]
