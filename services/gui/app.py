@@ -28,7 +28,7 @@ from services.gui.panel_text import (
     validity_gauge,
     vf_text,
 )
-from services.gui.probe_scene import active_cones, probe_nodes
+from services.gui.probe_scene import CORRECTION_SHOWN_MM, active_cones, probe_nodes
 from services.gui.top_down import top_down_camera
 
 ROBOT_SIDE_VIEW = ((0.1, -0.75, 0.85), (1.05, 0.0, 0.4))
@@ -99,6 +99,10 @@ class GuiApp:
         self.force = scene.add_arrows(
             "/force", np.zeros((1, 2, 3), np.float32), colours.FORCE,
             shaft_radius=0.002, head_radius=0.005, head_length=0.01,
+        )  # fmt: skip
+        self.correction = scene.add_arrows(
+            "/fixtures/correction", np.zeros((1, 2, 3), np.float32), colours.CONSTRAINED,
+            shaft_radius=0.0012, head_radius=0.003, head_length=0.006,
         )  # fmt: skip
         self.cones = {
             i: scene.add_mesh_simple(
@@ -226,6 +230,10 @@ class GuiApp:
                 handle.position, handle.wxyz = pose.position, pose.wxyz
             self.force.points = np.array([[nodes.force_from, nodes.force_to]], np.float32)
             self.force.visible = nodes.force_n > 0.2
+            self.correction.points = np.array(
+                [[nodes.correction_from, nodes.correction_to]], np.float32
+            )
+            self.correction.visible = nodes.correction_mm > CORRECTION_SHOWN_MM
             for i, handle in self.cones.items():
                 cone = cones.get(i)
                 if cone is not None:

@@ -1,5 +1,7 @@
 """The probe and the fixtures from FollowerState and VFStatus: measured probe, reference
-ghost, constrained pose, the force arrow and the orientation cones that are active.
+ghost, constrained pose, the measured force arrow, the fixtures' correction arrow (from the
+operator's reference to where the fixtures let the probe go: the violated constraint, drawn
+while it is over a millimetre) and the orientation cones that are active.
 
 A cone of axis i (x red, y green, z blue) is drawn at the constrained probe about the ideal
 frame's axis i with the fixture's half-angle θ_i, only while that cone's constraint is active,
@@ -37,6 +39,13 @@ class ProbeNodes:
     force_from: tuple[float, float, float]
     force_to: tuple[float, float, float]
     force_n: float
+    correction_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    correction_to: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    correction_mm: float = 0.0
+
+
+CORRECTION_SHOWN_MM = 1.0
+"""The correction arrow appears once the fixtures move the reference by more than this."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +84,8 @@ def probe_nodes(state: FollowerState) -> ProbeNodes:
     force = np.asarray(state.wrench[:3], float)
     start = np.asarray(state.tcp_position, float)
     end = start + FORCE_SCALE_M_PER_N * force
+    reference = np.asarray(state.reference_position, float)
+    constrained = np.asarray(state.constrained_position, float)
     return ProbeNodes(
         measured=_pose(state.tcp_position, state.tcp_orientation),
         reference=_pose(state.reference_position, state.reference_orientation),
@@ -82,6 +93,9 @@ def probe_nodes(state: FollowerState) -> ProbeNodes:
         force_from=_r(start),  # type: ignore[arg-type]
         force_to=_r(end),  # type: ignore[arg-type]
         force_n=round(float(np.linalg.norm(force)), 2),
+        correction_from=_r(reference),  # type: ignore[arg-type]
+        correction_to=_r(constrained),  # type: ignore[arg-type]
+        correction_mm=round(1e3 * float(np.linalg.norm(constrained - reference)), 1),
     )
 
 

@@ -61,7 +61,7 @@ def test_the_scene_has_every_element_after_one_frame(messages) -> None:
         nodes = server.scene._handle_from_node_name
         for name in ("/anatomy/skin", "/anatomy/ribs/left_3", "/anatomy/points/R2", "/probe",
                      "/reference", "/reference/ghost", "/constrained", "/force",
-                     "/operator/gizmo"):  # fmt: skip
+                     "/fixtures/correction", "/operator/gizmo"):  # fmt: skip
             assert name in nodes, name
         assert app.cones[1].visible and not app.cones[0].visible and not app.cones[2].visible
         assert app.vf_md.content.startswith("VF: ON")

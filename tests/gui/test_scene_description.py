@@ -48,6 +48,13 @@ def test_probe_reference_constrained_and_force(messages) -> None:
     assert nodes.reference.position == (0.6, 0.0, 0.4)
     assert nodes.force_n == 5.0
     assert np.allclose(np.subtract(nodes.force_to, nodes.force_from), (0, 0, 0.05))
+    # the fixtures' correction: from the operator's reference to the constrained position
+    assert nodes.correction_from == (0.6, 0.0, 0.4)
+    assert nodes.correction_to == state.constrained_position
+    moved = np.subtract(state.constrained_position, (0.6, 0.0, 0.4))
+    assert nodes.correction_mm == round(1e3 * float(np.linalg.norm(moved)), 1)
+    still = probe_nodes(state.model_copy(update={"reference_position": state.constrained_position}))
+    assert still.correction_mm == 0.0  # nothing violated: the arrow is hidden
 
 
 def test_cones_only_while_active_with_the_axis_colours(messages) -> None:
