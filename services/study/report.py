@@ -33,7 +33,9 @@ def regenerate(results: Path, trial_figures: bool = True) -> dict:
         drawn.append(plot_mechanisms(rows, figures / f"mechanisms_{profile}.png", profile))
     if trial_figures:
         drawn += _trial_figures(results, trials, figures)
-    text = report_markdown(study["design"], stats, rows, study.get("timing", {}))
+    text = report_markdown(
+        study["design"], stats, rows, study.get("timing", {}), study.get("reach_miss_mm")
+    )
     text += "\n## Figures\n\n" + "\n".join(
         f"- `{p.relative_to(results)}`" for p in drawn if p.exists()
     )

@@ -43,7 +43,29 @@ def trials_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def report_markdown(design: dict, stats: dict, rows: list[dict], timing: dict) -> str:
+def reach_lines(reach: dict[str, dict[str, float]], points: list[str]) -> list[str]:
+    """The exam points of the study that the robot cannot reach (from study.json)."""
+    from services.study.reachability import REACH_TOLERANCE_MM
+
+    missed = [
+        f"{patient} {name} ({miss:.0f} mm)"
+        for patient, by_point in reach.items()
+        for name, miss in by_point.items()
+        if miss > REACH_TOLERANCE_MM and (not points or name in points)
+    ]
+    if not missed:
+        return ["Every exam point of the study is within the robot's reach.", ""]
+    return [
+        "Out of the robot's reach with the probe along the skin normal (best IK miss): "
+        + ", ".join(missed)
+        + ". Trials there fail in both conditions for the set-up's sake.",
+        "",
+    ]
+
+
+def report_markdown(
+    design: dict, stats: dict, rows: list[dict], timing: dict, reach: dict | None = None
+) -> str:
     parts = [
         "# pleura study",
         "",
@@ -63,6 +85,8 @@ def report_markdown(design: dict, stats: dict, rows: list[dict], timing: dict) -
             f"{timing.get('trials_ok', 0)} trials ok, {timing.get('trials_failed', 0)} failed.",
             "",
         ]
+    if reach:
+        parts += reach_lines(reach, list(design.get("points", [])))
     parts += ["## Trials", "", trials_table(rows), ""]
     for profile, entry in stats["profiles"].items():
         parts += [f"## {profile} operator: baseline vs VF", "", HEADER]

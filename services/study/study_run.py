@@ -10,6 +10,7 @@ from pathlib import Path
 
 from services.study.design import StudyDesign, Trial
 from services.study.patients import fitted, served_model, synthesised
+from services.study.reachability import exam_point_reach, out_of_reach
 from services.study.results_table import to_csv, trial_rows
 from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
 
@@ -21,8 +22,18 @@ def run_study(
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     models: dict[str, tuple[Path, Path]] = {}
+    reach: dict[str, dict[str, float]] = {}
     for patient in design.patients:
         folder = synthesised(patient, subjects_root)
+        reach[patient] = exam_point_reach(folder)
+        for name in out_of_reach(reach[patient]):
+            if not design.points or name in design.points:
+                print(
+                    f"  warning: {patient}'s {name} is out of the robot's reach with the probe "
+                    f"along the skin normal (missed by {reach[patient][name]:.0f} mm): its "
+                    "trials there fail in both conditions",
+                    flush=True,
+                )
         model = served_model(
             fitted(patient, folder),
             out / "models" / f"{patient}.npz",
@@ -80,14 +91,14 @@ def run_study(
             )
         else:
             print(f"  trial {trial.trial_id} failed: {run.error}", flush=True)
-        _save(out, design, trials, records, rows_by_trial, started, prepared_s)
+        _save(out, design, trials, records, rows_by_trial, started, prepared_s, reach)
 
     with ThreadPoolExecutor(max(1, jobs)) as pool:
         list(pool.map(one, trials))
-    return _save(out, design, trials, records, rows_by_trial, started, prepared_s)
+    return _save(out, design, trials, records, rows_by_trial, started, prepared_s, reach)
 
 
-def _save(out, design, trials, records, rows_by_trial, started, prepared_s) -> dict:
+def _save(out, design, trials, records, rows_by_trial, started, prepared_s, reach) -> dict:
     ok = [r for r in records.values() if r["status"] == "ok"]
     sim_s = sum(r["sim_s"] for r in ok)
     trial_wall = sum(r["wall_s"] for r in ok)
@@ -102,7 +113,9 @@ def _save(out, design, trials, records, rows_by_trial, started, prepared_s) -> d
     ordered = [records[t.trial_id] for t in trials if t.trial_id in records]
     rows = [row for t in trials for row in rows_by_trial.get(t.trial_id, [])]
     (out / "study.json").write_text(
-        json.dumps({"design": design.as_dict(), "timing": timing}, indent=2)
+        json.dumps(
+            {"design": design.as_dict(), "timing": timing, "reach_miss_mm": reach}, indent=2
+        )
     )
     (out / "trials.json").write_text(json.dumps(ordered, indent=2))
     (out / "results.csv").write_text(to_csv(rows))
