@@ -22,6 +22,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     synth.add_argument("--subject", default="default", help="subject name")
     synth.add_argument("--seed", type=int, default=None, help="default: from the name")
     synth.add_argument("-o", "--out", type=Path, default=None, help="default: runs/subjects/NAME")
+    synth.add_argument(
+        "--closer",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="stand the subject M metres closer to the robot than its draw (set-up)",
+    )
     synth.set_defaults(run=run_synth)
 
     fit = verbs.add_parser("fit", help="fit captures offline to an AnatomyModel .npz")
@@ -99,7 +106,7 @@ def run_synth(args: argparse.Namespace) -> int:
     from services.anatomy.commands import synth
 
     out = args.out or Path("runs") / "subjects" / args.subject
-    folder = synth(args.subject, args.seed, out)
+    folder = synth(args.subject, args.seed, out, closer_m=args.closer)
     print(f"subject {args.subject}: ground truth in {folder / 'ground_truth'}, captures in "
           f"{folder / 'captures'}")  # fmt: skip
     return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,22 +16,34 @@ from services.anatomy.capture_io import MANIFEST, load_captures, save_captures
 from services.anatomy.default_patient import DEFAULT_SEED, DEFAULT_SUBJECT_ID
 from services.anatomy.fit_pipeline import fit_anatomy
 from services.anatomy.model_io import load_model, save_model
-from services.anatomy.synthetic_subject import sample_subject, write_subject
+from services.anatomy.synthetic_subject import (
+    realise_subject,
+    sample_subject_spec,
+    write_subject,
+)
 from services.anatomy.virtual_capture import capture_subject
 
 
 def synth(
-    subject: str = DEFAULT_SUBJECT_ID, seed: int | None = None, out_dir: Path = Path(".")
+    subject: str = DEFAULT_SUBJECT_ID,
+    seed: int | None = None,
+    out_dir: Path = Path("."),
+    closer_m: float = 0.0,
 ) -> Path:
     """Sample a ground-truth subject, write its meshes (out_dir/ground_truth) and two virtual
-    RGB-D captures (out_dir/captures). The default subject uses the embedded seed."""
+    RGB-D captures (out_dir/captures). The default subject uses the embedded seed.
+    `closer_m`: stand the subject that much closer to the robot than its spec draws it (a
+    set-up step, so that the robot reaches its exam points); the rest of the draw is kept."""
     if seed is None:
         seed = (
             DEFAULT_SEED if subject == DEFAULT_SUBJECT_ID else zlib.crc32(subject.encode()) % 10_000
         )
     out_dir = Path(out_dir)
     model = load_anny_body_model()
-    truth = sample_subject(model, subject, seed)
+    spec = sample_subject_spec(model, subject, seed)
+    if closer_m:
+        spec = replace(spec, chest_x_m=spec.chest_x_m - float(closer_m))
+    truth = realise_subject(model, spec)
     write_subject(truth, out_dir)
     result = capture_subject(truth.skin_vertices, truth.skin_faces, seed)
     save_captures(out_dir / "captures", result.captures)

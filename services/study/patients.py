@@ -7,30 +7,54 @@ name is drawn from the paper's expert cohort (adult males, 1.75 ± 0.08 m, 81 ±
 
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
 
 from services.demo.stack import pleura_command
 from services.study.design import patient_seed
+from services.study.reachability import exam_point_reach, out_of_reach
+
+PLACEMENT_STEP_M = 0.01
+PLACEMENT_MAX_M = 0.08
+"""A patient whose exam points the robot cannot reach is stood closer, 1 cm at a time, up to
+8 cm, as a technician would place them: see `services/study/reachability.py`."""
 
 
 def synthesised(name: str, root: Path) -> Path:
+    """The patient's folder, synthesised (and placed within the robot's reach) if new."""
     folder = Path(root) / "subjects" / name
     if name == "default":
         from services.demo.cli import default_patient
 
         return default_patient(Path(root))
-    if not (folder / "captures" / "captures.json").exists():
-        print(f"  synthesising patient {name} (seed {patient_seed(name)}) ...", flush=True)
-        subprocess.run(
-            pleura_command(
-                "anatomy", "synth", "--subject", name, "--seed", str(patient_seed(name)),
-                "-o", str(folder),
-            ),
-            check=True,
-            stdout=subprocess.DEVNULL,
-        )  # fmt: skip
+    if (folder / "captures" / "captures.json").exists():
+        return folder
+    closer = 0.0
+    while True:
+        _synth(name, folder, closer)
+        missed = out_of_reach(exam_point_reach(folder))
+        if not missed or closer >= PLACEMENT_MAX_M - 1e-9:
+            break
+        closer = round(closer + PLACEMENT_STEP_M, 3)
+        print(f"  {name}: {', '.join(missed)} out of the robot's reach; standing the patient "
+              f"{100 * closer:.0f} cm closer", flush=True)  # fmt: skip
+    (folder / "placement.json").write_text(
+        json.dumps({"closer_m": closer, "out_of_reach": missed}, indent=2)
+    )
     return folder
+
+
+def _synth(name: str, folder: Path, closer_m: float) -> None:
+    print(f"  synthesising patient {name} (seed {patient_seed(name)}) ...", flush=True)
+    subprocess.run(
+        pleura_command(
+            "anatomy", "synth", "--subject", name, "--seed", str(patient_seed(name)),
+            "-o", str(folder), "--closer", str(closer_m),
+        ),
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )  # fmt: skip
 
 
 def fitted(name: str, folder: Path) -> Path:
