@@ -64,9 +64,10 @@ class WallClock:
 class LockstepClock:
     """Simulated time that moves only through `advance_to`.
 
-    A participant's loop blocks in `sleep_until` until the driver has advanced past its next
-    deadline, then reports each finished cycle through `on_cycle_done` (e.g. a ClockAck
-    publisher) so the driver knows it may step again.
+    A loop on it blocks in `sleep_until` until someone has advanced the clock past its next
+    deadline, and reports each finished cycle through `on_cycle_done`. Over Zenoh,
+    `LockstepParticipant` builds on it; it keeps the advanced time as what the driver allows
+    and acknowledges ticks itself (see lockstep).
     """
 
     name = "lockstep"
