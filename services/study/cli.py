@@ -49,6 +49,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     study.add_argument("--budget", type=float, default=120.0, help="seconds per point")
     study.add_argument("--jobs", type=int, default=1, help="trials in parallel")
     study.add_argument("--out", type=Path, default=None, help="default runs/study-DATE")
+    study.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the trials an interrupted run of the same study in --out finished",
+    )
     study.add_argument("--subjects-root", type=Path, default=Path("runs"))
     study.set_defaults(run=run_study)
 
@@ -93,10 +98,14 @@ def run_study(args: argparse.Namespace) -> int:
             "lockstep_lookahead": args.lockstep_lookahead,
         },
     )
+    if args.resume and args.out is None:
+        raise ValueError("--resume needs the --out folder of the study to resume")
     out = args.out or Path("runs") / f"study-{datetime.now():%Y%m%d-%H%M%S}"
     trials = design.trials()
     print(f"pleura study: {len(trials)} trials, {args.jobs} at a time, writing {out}/", flush=True)
-    timing = run(design, out, args.subjects_root, jobs=args.jobs, budget_s=args.budget)
+    timing = run(
+        design, out, args.subjects_root, jobs=args.jobs, budget_s=args.budget, resume=args.resume
+    )
     regenerate(out)
     print((out / "report.md").read_text())
     return 0 if timing["trials_failed"] == 0 else 1

@@ -1,5 +1,6 @@
 """`pleura study`: the patients made and fitted once, then every trial of the design on the
-lockstep clock (in parallel where `jobs` > 1), saved as it finishes, then the report."""
+lockstep clock (in parallel where `jobs` > 1), saved as it finishes, then the report. With
+`resume`, the trials an earlier run of the same study finished are kept (resume.py)."""
 
 from __future__ import annotations
 
@@ -12,13 +13,21 @@ from services.study.design import StudyDesign, Trial
 from services.study.patients import fitted, served_model, synthesised
 from services.study.reachability import exam_point_reach, out_of_reach
 from services.study.results_table import to_csv, trial_rows
+from services.study.resume import resume as finished_trials
 from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
 
 
 def run_study(
-    design: StudyDesign, out: Path, subjects_root: Path, jobs: int = 1, budget_s: float = 120.0
+    design: StudyDesign,
+    out: Path,
+    subjects_root: Path,
+    jobs: int = 1,
+    budget_s: float = 120.0,
+    resume: bool = False,
 ) -> dict:
     out = Path(out)
+    trials = design.trials()
+    earlier = finished_trials(out, design, trials) if resume else None
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     models: dict[str, tuple[Path, Path]] = {}
@@ -42,9 +51,17 @@ def run_study(
         )
         models[patient] = (folder.resolve(), model.resolve())
     prepared_s = time.monotonic() - started
-    trials = design.trials()
     records: dict[str, dict] = {}
     rows_by_trial: dict[str, list[dict]] = {}
+    prior_wall_s = 0.0
+    if earlier is not None:
+        prior_wall_s = earlier.prior_wall_s
+        for trial_id, done in earlier.finished.items():
+            records[trial_id] = done.record
+            rows_by_trial[trial_id] = trial_rows(done.record["trial"], done.result)
+        if earlier.finished:
+            print(f"  resuming: {len(earlier.finished)} of {len(trials)} trials kept", flush=True)
+    saved = (out, design, trials, records, rows_by_trial, started, prepared_s, reach, prior_wall_s)
 
     def one(trial: Trial) -> None:
         subject, model = models[trial.patient]
@@ -91,19 +108,22 @@ def run_study(
             )
         else:
             print(f"  trial {trial.trial_id} failed: {run.error}", flush=True)
-        _save(out, design, trials, records, rows_by_trial, started, prepared_s, reach)
+        _save(*saved)
 
+    to_run = [t for t in trials if t.trial_id not in records]
     with ThreadPoolExecutor(max(1, jobs)) as pool:
-        list(pool.map(one, trials))
-    return _save(out, design, trials, records, rows_by_trial, started, prepared_s, reach)
+        list(pool.map(one, to_run))
+    return _save(*saved)
 
 
-def _save(out, design, trials, records, rows_by_trial, started, prepared_s, reach) -> dict:
+def _save(
+    out, design, trials, records, rows_by_trial, started, prepared_s, reach, prior_wall_s
+) -> dict:
     ok = [r for r in records.values() if r["status"] == "ok"]
     sim_s = sum(r["sim_s"] for r in ok)
     trial_wall = sum(r["wall_s"] for r in ok)
     timing = {
-        "wall_s": time.monotonic() - started,
+        "wall_s": prior_wall_s + time.monotonic() - started,
         "prepare_s": prepared_s,
         "sim_s": sim_s,
         "sim_speedup": sim_s / trial_wall if trial_wall > 0 else None,
@@ -113,9 +133,7 @@ def _save(out, design, trials, records, rows_by_trial, started, prepared_s, reac
     ordered = [records[t.trial_id] for t in trials if t.trial_id in records]
     rows = [row for t in trials for row in rows_by_trial.get(t.trial_id, [])]
     (out / "study.json").write_text(
-        json.dumps(
-            {"design": design.as_dict(), "timing": timing, "reach_miss_mm": reach}, indent=2
-        )
+        json.dumps({"design": design.as_dict(), "timing": timing, "reach_miss_mm": reach}, indent=2)
     )
     (out / "trials.json").write_text(json.dumps(ordered, indent=2))
     (out / "results.csv").write_text(to_csv(rows))

@@ -20,14 +20,12 @@ REPO = Path(__file__).resolve().parents[2]
 @pytest.mark.timeout(1800)
 def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
     out = tmp_path / "study"
-    done = subprocess.run(
-        [
-            sys.executable, "-m", "services.cli", "study", "--patient-names", "default",
-            "--points", "R2", "--profiles", "expert", "--out", str(out),
-            "--subjects-root", str(REPO / "runs"),
-        ],
-        capture_output=True, text=True, cwd=REPO, timeout=1700,
-    )  # fmt: skip
+    argv = [
+        sys.executable, "-m", "services.cli", "study", "--patient-names", "default",
+        "--points", "R2", "--profiles", "expert", "--out", str(out),
+        "--subjects-root", str(REPO / "runs"),
+    ]  # fmt: skip
+    done = subprocess.run(argv, capture_output=True, text=True, cwd=REPO, timeout=1700)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     rows = from_csv((out / "results.csv").read_text())
     assert {r["condition"] for r in rows} == {"baseline", "vf"}
@@ -42,3 +40,14 @@ def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
     assert (out / "figures" / "durations_expert.png").exists()
     timing = json.loads((out / "study.json").read_text())["timing"]
     assert timing["trials_ok"] == 2 and timing["sim_speedup"] > 0
+
+    # Resumed, the finished study runs no trial again and gives the same table.
+    table = (out / "results.csv").read_text()
+    mcaps = {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.mcap")}
+    again = subprocess.run([*argv, "--resume"], capture_output=True, text=True, cwd=REPO,
+                           timeout=600)  # fmt: skip
+    assert again.returncode == 0, again.stdout[-4000:] + again.stderr[-4000:]
+    assert "resuming: 2 of 2 trials kept" in again.stdout
+    assert (out / "results.csv").read_text() == table
+    assert {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.mcap")} == mcaps
+    assert json.loads((out / "study.json").read_text())["timing"]["wall_s"] > timing["wall_s"]
