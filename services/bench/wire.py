@@ -62,15 +62,20 @@ def payload_sizes() -> tuple[int, int]:
     return len(encode(cmd)), len(encode(state))
 
 
-def _ponger(port: int, ready: mp.Event, done: mp.Event) -> None:
+def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None:
+    """The echoing side; reports how long each kind of echo took it, arrival to sent."""
     _, pong_size = payload_sizes()
+    raw_span: list[int] = []
+    pleura_span: list[int] = []
     options = TransportOptions(listen=[f"tcp/127.0.0.1:{port}"])
     with Site("follower", SESSION, options, stats_period_s=0, rt_priority=RT_PRIORITY) as site:
         raw_pub = site.session.declare_publisher(RAW_PONG, **publisher_qos(StreamKind.CONTROL))
         pad = bytes(pong_size - 8)
 
         def on_raw(sample: zenoh.Sample) -> None:
+            arrival = time.monotonic_ns()
             raw_pub.put(sample.payload.to_bytes()[:8] + pad)
+            raw_span.append(time.monotonic_ns() - arrival)
 
         site.session.declare_subscriber(RAW_PING, on_raw)
         state_pub = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
@@ -86,16 +91,22 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event) -> None:
             fields["echo_seq"] = cmd.seq
             fields["echo_send_time_ns"] = cmd.send_time_ns
             state_pub.send(**fields)
+            pleura_span.append(time.monotonic_ns() - received.recv_ns)
 
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
         ready.set()
         done.wait()
+    spans.put((raw_span, pleura_span))
+
+
+def _p50(spans_ns: list[int]) -> str:
+    return f"{np.percentile(spans_ns, 50) / 1e3:.1f}" if spans_ns else "?"
 
 
 def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> dict[str, float]:
     ctx = mp.get_context("spawn")  # Zenoh sessions must be opened after any fork
-    ready, done = ctx.Event(), ctx.Event()
-    child = ctx.Process(target=_ponger, args=(port, ready, done), daemon=True)
+    ready, done, spans = ctx.Event(), ctx.Event(), ctx.Queue()
+    child = ctx.Process(target=_ponger, args=(port, ready, done, spans), daemon=True)
     child.start()
     if not ready.wait(30):
         raise RuntimeError("bench wire: ponger did not start")
@@ -105,6 +116,8 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     raw_rtt: list[float] = []
     pleura_rtt: list[float] = []
     pleura_sent = 0
+    raw_send_span: list[int] = []
+    pleura_send_span: list[int] = []
     options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
     try:
         with Site("leader", SESSION, options, stats_period_s=0, rt_priority=RT_PRIORITY) as site:
@@ -142,10 +155,13 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             def cycle(k: int, deadline_ns: int) -> None:
                 nonlocal pleura_sent
                 if k % 2 == 0:
-                    raw_sent[k] = time.monotonic_ns()
+                    raw_sent[k] = start = time.monotonic_ns()
                     raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
+                    raw_send_span.append(time.monotonic_ns() - start)
                 else:
+                    start = time.monotonic_ns()
                     cmd_pub.send(**fields)
+                    pleura_send_span.append(time.monotonic_ns() - start)
                     pleura_sent += 1
 
             loop = FixedRateLoop(int(1e9 / rate_hz), site.clock)
@@ -153,6 +169,10 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             time.sleep(0.5)  # last pongs
     finally:
         done.set()
+        try:
+            raw_echo_span, pleura_echo_span = spans.get(timeout=10)
+        except Exception:  # the ponger died: its spans are unknown, the RTTs still stand
+            raw_echo_span, pleura_echo_span = [], []
         child.join(timeout=10)
     raw = np.asarray(raw_rtt)
     ple = np.asarray(pleura_rtt)
@@ -176,7 +196,10 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
         f"  pleura RTT p50 {ple_p50:7.1f} µs  p99 {ple_p99:7.1f} µs  ({ple.size} pongs)\n"
         f"  added       p50 {result['added_us_p50']:7.1f} µs"
         f"  p99 {result['added_us_p99']:7.1f} µs\n"
-        f"  loop lateness p99 {stats.lateness_us_p99:.0f} µs, misses {stats.miss_pct:.3f} %"
+        f"  loop lateness p99 {stats.lateness_us_p99:.0f} µs, misses {stats.miss_pct:.3f} %\n"
+        f"  where the time goes (p50, µs; raw / pleura): "
+        f"ping send {_p50(raw_send_span)} / {_p50(pleura_send_span)}, "
+        f"echo (arrival to pong sent) {_p50(raw_echo_span)} / {_p50(pleura_echo_span)}"
     )
     print(json.dumps(result))
     return result
