@@ -6,9 +6,11 @@
    without the recorder, and the plain lockstep (quantum 1, lookahead 1: the sites take
    turns every cycle) as the baseline of the ratio.
 2. The same point live (wall clock) for `seconds`, with the web GUI process (`pleura gui`)
-   subscribed to the session: follower_miss_pct_with_gui from the follower's 1 Hz loop
-   statistics in the recording while the leader ran. No browser is attached here (no
-   Chromium run); null where `services/gui` is absent.
+   subscribed to the session and open in headless Chromium (the scene drawn, its panels
+   live) from before the leader starts to after it ends: follower_miss_pct_with_gui from
+   the follower's 1 Hz loop statistics in the recording while the leader ran. Without
+   Chromium (headless_browser.available()) the GUI process runs with no browser, and the
+   JSON says so (`gui_in_chromium`: false).
 Last line: JSON {sim_speedup, follower_miss_pct_with_gui, plain_sim_speedup, ratio_to_plain,
 sim_speedup_unrecorded, quantum, lookahead}.
 """
@@ -19,6 +21,7 @@ import importlib.util
 import json
 import tempfile
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 from services.bench.teleop import fitted_model, loop_windows
@@ -51,9 +54,22 @@ def lockstep_speedup(
     return {"sim_s": run.sim_s, "wall_s": run.wall_s, "sim_speedup": run.speedup}
 
 
-def live_with_gui(subject: Path, model: Path, run_dir: Path, seconds: float) -> float | None:
+def _gui_is_live(text: str) -> bool:
+    """The GUI's panels show the follower (mode) and the ultrasound (a frame)."""
+    return "mode: " in text and "ultrasound:" in text and "ultrasound: no frame" not in text
+
+
+def live_with_gui(
+    subject: Path, model: Path, run_dir: Path, seconds: float
+) -> tuple[float, bool] | None:
+    """The live follower's miss % with the GUI running, and whether Chromium showed it."""
     if importlib.util.find_spec("services.gui.cli") is None:
         return None
+    from services.gui.headless_browser import available, gui_in_chromium
+
+    no_browser = available()
+    if no_browser is not None:
+        print(f"  no browser on the GUI: {no_browser}")
     session = "bench-study-live"
     stack = SiteProcesses(run_dir, session)
     common, peer = ["--session", session], stack.peer_args
@@ -65,22 +81,28 @@ def live_with_gui(subject: Path, model: Path, run_dir: Path, seconds: float) -> 
         stack.start("anatomy", ["anatomy", *common, *peer, "--model", str(model)])
         stack.start("ultrasound", ["us", *common, *peer, "--subject", str(subject)])
         stack.start("recorder", ["record", *common, *peer, "-o", str(mcap)])
-        gui = ["gui", *common, *peer, "--port", str(free_loopback_port())]
-        stack.start("gui", gui)
+        port = free_loopback_port()
+        stack.start("gui", ["gui", *common, *peer, "--port", str(port)])
         if not stack.wait_alive(["follower", "anatomy", "ultrasound", "recorder"]):
             raise RuntimeError(f"a site did not come up; see {run_dir}")
         if stack.wait_fixtures(180.0) is None:
             raise RuntimeError(f"the follower did not build the fixtures; see {run_dir}")
+        if stack.wait_log("gui", "gui: session", 60.0) is None:
+            raise RuntimeError(f"the GUI did not start serving; see {run_dir / 'gui.log'}")
         leader = ["leader", *common, *peer, "--device", "virtual-operator", "--subject"]
         leader += [str(subject), "--exam", "--points", "R2", "--duration", str(seconds)]
-        stack.start("leader", leader)
-        stack.wait_exit("leader", seconds + 120.0)
-        time.sleep(0.5)
+        with ExitStack() as browser:
+            if no_browser is None:
+                browser.enter_context(gui_in_chromium(f"http://127.0.0.1:{port}/", _gui_is_live))
+                print("  the GUI is open in headless Chromium, its panels live")
+            stack.start("leader", leader)
+            stack.wait_exit("leader", seconds + 120.0)
+            time.sleep(0.5)
         gui_alive = stack.procs["gui"].poll() is None
         stack.stop()
     if not gui_alive:
         print(f"  the GUI process ended early; see {run_dir / 'gui.log'}")
-    return loop_windows(mcap, session)["follower"][1]
+    return loop_windows(mcap, session)["follower"][1], no_browser is None
 
 
 def run(seconds: float = 30.0, out: Path | None = None) -> dict:
@@ -97,17 +119,20 @@ def run(seconds: float = 30.0, out: Path | None = None) -> dict:
     )
     bare = lockstep_speedup(subject, model, root / "lockstep-unrecorded", record=False)
     print(f"  lockstep without the recorder: sim_speedup {bare['sim_speedup']:.3f}")
-    miss = live_with_gui(subject, model, root / "live", seconds)
+    live = live_with_gui(subject, model, root / "live", seconds)
+    miss, in_chromium = live if live is not None else (None, False)
     if miss is None:
         print("  follower_miss_pct_with_gui: null (services/gui is not there)")
     else:
+        where = "open in headless Chromium" if in_chromium else "running, no browser attached"
         print(
-            f"  live {seconds:.0f} s with the GUI process subscribed (no browser attached): "
+            f"  live {seconds:.0f} s with the GUI {where}: "
             f"follower misses {miss:.3f} % (target <= 0.1)"
         )
     result = {
         "sim_speedup": lock["sim_speedup"],
         "follower_miss_pct_with_gui": miss,
+        "gui_in_chromium": in_chromium,
         "plain_sim_speedup": plain["sim_speedup"],
         "ratio_to_plain": ratio,
         "sim_speedup_unrecorded": bare["sim_speedup"],
