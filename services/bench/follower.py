@@ -19,6 +19,7 @@ import numpy as np
 
 from services.bench.follower_cycle import measure_cycle, press_trajectory
 from services.bench.machine_floor import reference_loop_misses
+from services.follower.contact_force import impact_peak, quasi_static_peak
 from services.follower.site import FollowerSite, build_simulated_arm
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
@@ -94,14 +95,13 @@ def run_live(seconds: float = 60.0, port: int = 17530) -> dict[str, float]:
         mode = follower.core.gate.mode
         leader.join(10)
     cyc = np.asarray(cycle_ns[1000:] or cycle_ns, float) / 1e3  # after the first second
-    f = np.abs(np.asarray(forces))
-    quasi = max(float(np.convolve(f[:, i], np.ones(50) / 50, "valid").max()) for i in range(3))
+    quasi = quasi_static_peak(np.asarray(forces))
     return {
         "live_cycle_us_p50": float(np.percentile(cyc, 50)),
         "live_cycle_us_p99": float(np.percentile(cyc, 99)),
         "deadline_miss_pct": stats.miss_pct,
         "lateness_us_p99": stats.lateness_us_p99,
-        "max_force_n": float(f.max()),
+        "max_force_n": impact_peak(np.asarray(forces)),
         "max_force_quasistatic_n": quasi,
         "cycles": stats.cycles,
         "final_mode": mode,

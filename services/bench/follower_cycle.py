@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from schemas import LeaderCommand
+from services.follower.contact_force import impact_peak, quasi_static_peak
 from services.follower.follower_core import FollowerCore
 from services.follower.impedance_controller import CartesianImpedanceController
 from services.follower.robot_model import RobotModel
@@ -118,15 +119,13 @@ def _measure_core(n: int, warmup: int) -> dict:
             cpu.append(c1 - c0)
     p50, p99 = _percentiles(samples)
     cpu50, cpu99 = _percentiles(cpu)
-    forces_arr = np.abs(np.array(forces))
-    window = np.ones(50) / 50
-    quasi = max(float(np.convolve(forces_arr[:, i], window, "valid").max()) for i in range(3))
+    quasi = quasi_static_peak(np.asarray(forces))
     return {
         "cycle_us_p50": p50,
         "cycle_us_p99": p99,
         "cycle_cpu_us_p50": cpu50,
         "cycle_cpu_us_p99": cpu99,
-        "max_force_n": float(forces_arr.max()),
+        "max_force_n": impact_peak(np.asarray(forces)),
         "max_force_quasistatic_n": quasi,
         "modes": sorted(modes),
     }

@@ -2,8 +2,8 @@
 
 - durations: per subject, one bar per condition, stacked per exam point with a colour
   gradient (the paper's Fig. of the expert study), failures hatched;
-- mechanisms: rib contacts, time in shadow and the largest contact force per trial, paired
-  lines between the conditions of each pair.
+- mechanisms: rib contacts, time in shadow and the largest quasi-static (50 ms) contact
+  force per trial, paired lines between the conditions of each pair.
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ def plot_durations(rows: list[dict], out_png: Path, profile: str) -> Path:
 MECHANISMS = (
     ("rib_contacts", "rib contacts (frames entering a shadowed contact)"),
     ("time_in_shadow_s", "time in shadow (s)"),
-    ("max_force_n", "largest contact force (N)"),
+    ("quasi_static_force_n", "largest contact force, 50 ms mean (N)"),
 )
 
 
@@ -98,8 +98,9 @@ def plot_mechanisms(rows: list[dict], out_png: Path, profile: str) -> Path:
     fig, axes = plt.subplots(1, len(MECHANISMS), figsize=(4 * len(MECHANISMS), 3.8))
     for ax, (measure, label) in zip(axes, MECHANISMS, strict=True):
         for pair in pairs.values():
-            xs = [i for i, c in enumerate(("baseline", "vf")) if c in pair]
-            ys = [pair[c][measure] for c in ("baseline", "vf") if c in pair]
+            have = [c for c in ("baseline", "vf") if c in pair and pair[c][measure] is not None]
+            xs = [("baseline", "vf").index(c) for c in have]
+            ys = [pair[c][measure] for c in have]
             ax.plot(xs, ys, "o-", color="0.5", alpha=0.7)
         ax.set_xticks([0, 1], ["baseline", "VF"])
         ax.set_xlim(-0.5, 1.5)

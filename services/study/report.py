@@ -1,7 +1,8 @@
 """`pleura report RESULTS_DIR`: tables, statistics and figures from a study's saved results.
 
 Reads `study.json`, `trials.json` and `results.csv`; writes `stats.json`, `report.md` and
-`figures/`. The probe-path and reference-vs-constrained figures are drawn from the first
+`figures/`, and fills the force peaks of rows without them from the trials' MCAPs
+(recorded_forces.py). The probe-path and reference-vs-constrained figures are drawn from the first
 pair's MCAPs (`pleura plot path|fixtures`), so nothing is simulated again.
 """
 
@@ -13,8 +14,9 @@ from pathlib import Path
 
 from services.demo.stack import pleura_command
 from services.study.figures import plot_durations, plot_mechanisms
+from services.study.recorded_forces import fill_recorded_forces
 from services.study.report_text import report_markdown
-from services.study.results_table import from_csv
+from services.study.results_table import from_csv, to_csv
 from services.study.study_statistics import study_statistics
 
 
@@ -23,6 +25,9 @@ def regenerate(results: Path, trial_figures: bool = True) -> dict:
     study = json.loads((results / "study.json").read_text())
     trials = json.loads((results / "trials.json").read_text())
     rows = from_csv((results / "results.csv").read_text())
+    run_dirs = {t["trial"]["trial_id"]: t["run_dir"] for t in trials if t.get("run_dir")}
+    if fill_recorded_forces(rows, results, run_dirs):
+        (results / "results.csv").write_text(to_csv(rows))
     stats = study_statistics(rows)
     (results / "stats.json").write_text(json.dumps(stats, indent=2))
     figures = results / "figures"

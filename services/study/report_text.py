@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from services.study.results_table import trial_totals
+from services.study.study_statistics import MECHANISMS
 
 
 def _f(x, fmt: str = ".1f") -> str:
@@ -31,14 +32,15 @@ HEADER = (
 def trials_table(rows: list[dict]) -> str:
     lines = [
         "| trial | patient | profile | seed | condition | total (s) | failed points "
-        "| rib contacts | in shadow (s) | max force (N) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| rib contacts | in shadow (s) | force, 50 ms (N) | impact peak (N) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for t in sorted(trial_totals(rows).values(), key=lambda t: t["trial_id"]):
         lines.append(
             f"| {t['trial_id']} | {t['patient']} | {t['profile']} | {t['seed']} | "
             f"{t['condition']} | {t['total_s']:.1f} | {t['failures']}/{t['points']} | "
-            f"{t['rib_contacts']} | {t['time_in_shadow_s']:.1f} | {t['max_force_n']:.1f} |"
+            f"{t['rib_contacts']} | {t['time_in_shadow_s']:.1f} | "
+            f"{_f(t['quasi_static_force_n'])} | {_f(t['impact_force_n'])} |"
         )
     return "\n".join(lines)
 
@@ -92,8 +94,9 @@ def report_markdown(
         parts += [f"## {profile} operator: baseline vs VF", "", HEADER]
         parts.append(comparison_line("exam total (s)", entry["total_s"]))
         parts.append(comparison_line("failed points", entry["failures"]))
-        for measure in ("rib_contacts", "time_in_shadow_s", "max_force_n"):
-            parts.append(comparison_line(measure, entry[measure]))
+        for measure in MECHANISMS:
+            if measure in entry:
+                parts.append(comparison_line(measure, entry[measure]))
         for point, c in entry["per_point"].items():
             parts.append(comparison_line(f"{point} (s)", c))
         parts.append("")
@@ -105,6 +108,10 @@ def report_markdown(
                 "",
             ]
     parts += [
+        "Forces: each point's largest 50 ms mean |F| on any axis (the quasi-static force the "
+        "follower's 10 N limit is judged on) and its largest single-cycle |F| (impact peak), "
+        "from the recorded follower state at 1 kHz.",
+        "",
         "Tests: paired two-sided t-test on VF − baseline (scipy `ttest_rel`), t-based 95 % CI "
         "of the mean difference; Shapiro–Wilk on the paired differences; Cohen's d_z = "
         "mean/sd of the differences, 95 % CI by inverting the noncentral t distribution.",

@@ -23,16 +23,23 @@ COLUMNS = (
     "time_in_shadow_s",
     "vf_activations",
     "max_force_n",
+    "quasi_static_force_n",
+    "impact_force_n",
     "rib_contacts",
     "exam_total_s",
     "aborted",
 )
+"""`max_force_n`: the exam runner's sampled peak. `quasi_static_force_n` (the 50 ms mean) and
+`impact_force_n` (one cycle): each point's peaks from the recording at 1 kHz
+(services/recorder/point_forces.py), empty where a trial has no recording."""
 _FLOATS = {
     "time_to_valid_s",
     "scored_s",
     "time_in_contact_s",
     "time_in_shadow_s",
     "max_force_n",
+    "quasi_static_force_n",
+    "impact_force_n",
     "exam_total_s",
 }
 _INTS = {"seed", "vf_activations", "rib_contacts"}
@@ -59,6 +66,8 @@ def trial_rows(trial: dict, result: dict) -> list[dict]:
                 "time_in_shadow_s": float(p.get("time_in_shadow_s", 0.0)),
                 "vf_activations": int(p.get("vf_activations", 0)),
                 "max_force_n": float(p.get("max_force_n", 0.0)),
+                "quasi_static_force_n": None,
+                "impact_force_n": None,
                 "rib_contacts": int(p.get("rib_contacts", 0)),
                 "exam_total_s": float(result["total_s"]),
                 "aborted": bool(result.get("aborted", False)),
@@ -115,6 +124,8 @@ def trial_totals(rows: list[dict]) -> dict[str, dict]:
                 "vf_activations": 0,
                 "rib_contacts": 0,
                 "max_force_n": 0.0,
+                "quasi_static_force_n": None,
+                "impact_force_n": None,
                 "points": 0,
             },
         )
@@ -125,6 +136,9 @@ def trial_totals(rows: list[dict]) -> dict[str, dict]:
         t["vf_activations"] += row["vf_activations"]
         t["rib_contacts"] += row["rib_contacts"]
         t["max_force_n"] = max(t["max_force_n"], row["max_force_n"])
+        for peak in ("quasi_static_force_n", "impact_force_n"):
+            if row.get(peak) is not None:
+                t[peak] = max(t[peak] or 0.0, row[peak])
         t["points"] += 1
     return out
 
@@ -133,15 +147,16 @@ def paired(
     rows: list[dict], measure: str, a: str, b: str, profile: str, point: str | None = None
 ) -> tuple[list[str], list[float], list[float]]:
     """Pair ids and the values of `measure` under conditions a and b, for pairs that have
-    both. `point` None: per-trial totals (`trial_totals`); else that point's row."""
+    both (a value left empty counts as missing). `point` None: per-trial totals
+    (`trial_totals`); else that point's row."""
     values: dict[str, dict[str, float]] = defaultdict(dict)
     if point is None:
         for t in trial_totals(rows).values():
-            if t["profile"] == profile:
+            if t["profile"] == profile and t[measure] is not None:
                 values[t["pair_id"]][t["condition"]] = float(t[measure])
     else:
         for row in rows:
-            if row["profile"] == profile and row["point"] == point:
+            if row["profile"] == profile and row["point"] == point and row[measure] is not None:
                 values[row["pair_id"]][row["condition"]] = float(row[measure])
     ids = sorted(k for k, v in values.items() if a in v and b in v)
     return ids, [values[k][a] for k in ids], [values[k][b] for k in ids]

@@ -12,6 +12,7 @@ from pathlib import Path
 from services.study.design import StudyDesign, Trial
 from services.study.patients import fitted, served_model, synthesised
 from services.study.reachability import exam_point_reach, out_of_reach
+from services.study.recorded_forces import fill_recorded_forces
 from services.study.results_table import to_csv, trial_rows
 from services.study.resume import resume as finished_trials
 from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
@@ -100,6 +101,7 @@ def run_study(
         }
         if run.result is not None:
             rows_by_trial[trial.trial_id] = trial_rows(trial.as_dict(), run.result)
+            fill_recorded_forces(rows_by_trial[trial.trial_id], out, {trial.trial_id: str(run_dir)})
             total = run.result["total_s"]
             print(
                 f"  trial {trial.trial_id}: total {total:.1f} s, {run.sim_s:.0f} s simulated "

@@ -8,6 +8,8 @@ from services.study.results_table import paired, trial_totals
 from services.study.statistics import paired_comparison
 
 A, B = "baseline", "vf"
+MECHANISMS = ("rib_contacts", "time_in_shadow_s", "quasi_static_force_n", "impact_force_n")
+"""Compared per pair beside the time: the forces are the recorded peaks (results_table.py)."""
 
 
 def study_statistics(rows: list[dict]) -> dict:
@@ -19,7 +21,7 @@ def study_statistics(rows: list[dict]) -> dict:
         entry = {"pairs": ids, "total_s": {**paired_comparison(a, b), "a": a, "b": b}}
         _, fa, fb = paired(rows, "failures", A, B, profile)
         entry["failures"] = paired_comparison(fa, fb)
-        for measure in ("rib_contacts", "time_in_shadow_s", "max_force_n"):
+        for measure in MECHANISMS:
             _, ma, mb = paired(rows, measure, A, B, profile)
             entry[measure] = paired_comparison(ma, mb)
         entry["per_point"] = {}

@@ -34,6 +34,9 @@ def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
     for r in rows:
         assert math.isfinite(r["scored_s"]) and 0 < r["scored_s"] <= 240.0
         assert (out / "trials" / r["trial_id"] / "trial.mcap").stat().st_size > 0
+        # the recorded peaks: the quasi-static force within the follower's 10 N limit
+        assert 0 < r["quasi_static_force_n"] <= 10.0 <= 10.0 + r["impact_force_n"]
+        assert r["impact_force_n"] >= r["quasi_static_force_n"]
     stats = json.loads((out / "stats.json").read_text())
     assert stats["profiles"]["expert"]["total_s"]["n"] == 1
     assert (out / "report.md").read_text().startswith("# pleura study")
