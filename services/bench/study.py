@@ -11,8 +11,8 @@
    the follower's 1 Hz loop statistics in the recording while the leader ran. Without
    Chromium (headless_browser.available()) the GUI process runs with no browser, and the
    JSON says so (`gui_in_chromium`: false).
-Last line: JSON {sim_speedup, follower_miss_pct_with_gui, plain_sim_speedup, ratio_to_plain,
-sim_speedup_unrecorded, quantum, lookahead}.
+Last line: JSON {sim_speedup, follower_miss_pct_with_gui, gui_in_chromium, plain_sim_speedup,
+ratio_to_plain, sim_speedup_unrecorded, quantum, lookahead}.
 """
 
 from __future__ import annotations
@@ -93,8 +93,13 @@ def live_with_gui(
         leader += [str(subject), "--exam", "--points", "R2", "--duration", str(seconds)]
         with ExitStack() as browser:
             if no_browser is None:
-                browser.enter_context(gui_in_chromium(f"http://127.0.0.1:{port}/", _gui_is_live))
-                print("  the GUI is open in headless Chromium, its panels live")
+                try:
+                    url = f"http://127.0.0.1:{port}/"
+                    browser.enter_context(gui_in_chromium(url, _gui_is_live))
+                    print("  the GUI is open in headless Chromium, its panels live")
+                except Exception as exc:  # measured without the browser, and said so
+                    no_browser = f"Chromium did not show the GUI ({type(exc).__name__}: {exc})"
+                    print(f"  no browser on the GUI: {no_browser}")
             stack.start("leader", leader)
             stack.wait_exit("leader", seconds + 120.0)
             time.sleep(0.5)

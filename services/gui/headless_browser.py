@@ -52,7 +52,11 @@ def headless_chromium(width: int = 1100, height: int = 800):
         f"--user-data-dir={profile}",
     ):
         options.add_argument(flag)
-    driver = webdriver.Chrome(options=options, service=Service(DRIVER))
+    try:
+        driver = webdriver.Chrome(options=options, service=Service(DRIVER))
+    except Exception:
+        shutil.rmtree(profile, ignore_errors=True)
+        raise
     driver.set_page_load_timeout(90)
     driver.set_script_timeout(60)
     return driver, profile
@@ -80,5 +84,7 @@ def gui_in_chromium(
             time.sleep(1.0)
         yield driver
     finally:
-        driver.quit()
-        shutil.rmtree(profile, ignore_errors=True)
+        try:
+            driver.quit()
+        finally:
+            shutil.rmtree(profile, ignore_errors=True)

@@ -5,8 +5,12 @@ sampled peak, and a single-cycle spike at a rib may land on a sample or not. The
 holds every follower state: here each point's span (from its exam.point_started event to
 the next point's, or to the end of the exam) gets its impact peak (the largest |F| on any
 axis in one cycle) and its quasi-static peak (the 50 ms mean, as the follower's force limit
-is judged; services/follower/contact_force.py). Times are the senders' stamps, which on the
-lockstep clock are simulated time for every site alike.
+is judged; services/follower/contact_force.py). A point seen in several exams of one
+recording gets the newest exam's.
+
+Times: on the lockstep clock the senders' stamps (`publish_time`), simulated time for every
+site alike and exact; on wall clocks the recorder's receive time (`log_time`), the one clock
+that orders the follower's and the leader's samples when the sites run on different hosts.
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ from mcap.records import Channel, Message
 from services.follower.contact_force import impact_peak, quasi_static_peak
 from services.recorder.recovery import read_records
 
-_ENDS = ("exam.finished", "exam.aborted")
+_ENDS = ("exam.finished", "exam.aborted", "exam.started")
+"""Events that end the span of the point before them (a new exam ends the last one's)."""
 
 
 @dataclass(frozen=True)
@@ -33,10 +38,11 @@ class PointForces:
 def read_point_forces(path: Path, session: str | None = None) -> dict[str, PointForces]:
     """Point name → its force peaks, for every point the recording saw started."""
     topics: dict[int, str] = {}
-    times: list[int] = []
+    states: list[tuple[int, int]] = []  # (publish_time, log_time)
     forces: list[list[float]] = []
-    starts: list[tuple[int, str]] = []
-    end_ns: int | None = None
+    starts: list[tuple[int, int, str]] = []  # (publish_time, log_time, point)
+    ends: list[tuple[int, int]] = []
+    lockstep = False
     for record in read_records(Path(path)):
         if isinstance(record, Channel):
             topics[record.id] = record.topic
@@ -47,25 +53,29 @@ def read_point_forces(path: Path, session: str | None = None) -> dict[str, Point
         if session is not None and not topic.startswith(f"pleura/{session}/"):
             continue
         if topic.endswith("/follower/state"):
-            times.append(record.publish_time)
+            states.append((record.publish_time, record.log_time))
             forces.append(ormsgpack.unpackb(record.data)["wrench"][:3])
         elif topic.endswith("/exam/events"):
             event = ormsgpack.unpackb(record.data)
+            lockstep = lockstep or event.get("sim_time_ns") is not None
+            stamp = (record.publish_time, record.log_time)
             if event.get("kind") == "exam.point_started" and event.get("point"):
-                starts.append((int(event["send_time_ns"]), str(event["point"])))
+                starts.append((*stamp, str(event["point"])))
             elif event.get("kind") in _ENDS:
-                end_ns = int(event["send_time_ns"])
-    if not times:
+                ends.append(stamp)
+    if not states:
         raise ValueError(f"{path} holds no follower/state messages")
-    t = np.asarray(times, np.int64)
+    which = 0 if lockstep else 1
+    t = np.asarray([s[which] for s in states], np.int64)
     order = np.argsort(t, kind="stable")
     t, f = t[order], np.asarray(forces, float)[order]
-    starts.sort()
+    begins = sorted((s[which], s[2]) for s in starts)
+    bounds = np.sort(np.asarray([b for b, _ in begins] + [e[which] for e in ends], np.int64))
     out: dict[str, PointForces] = {}
-    for i, (start, name) in enumerate(starts):
-        stop = starts[i + 1][0] if i + 1 < len(starts) else end_ns
+    for start, name in begins:
+        later = bounds[bounds > start]
         lo = np.searchsorted(t, start, side="left")
-        hi = len(t) if stop is None else np.searchsorted(t, stop, side="left")
-        span = f[lo:hi]
-        out[name] = PointForces(impact_peak(span), quasi_static_peak(span))
+        hi = np.searchsorted(t, later[0], side="left") if later.size else len(t)
+        if hi > lo:  # a point without a single state in its span has no peaks to report
+            out[name] = PointForces(impact_peak(f[lo:hi]), quasi_static_peak(f[lo:hi]))
     return out

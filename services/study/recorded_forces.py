@@ -28,8 +28,8 @@ def fill_recorded_forces(rows: list[dict], results: Path, run_dirs: dict[str, st
             continue
         try:
             forces = read_point_forces(mcap)
-        except (ValueError, OSError) as exc:
-            print(f"  {mcap}: no force peaks ({exc})", flush=True)
+        except Exception as exc:  # a figure, never a reason to stop a study or its report
+            print(f"  {mcap}: no force peaks ({type(exc).__name__}: {exc})", flush=True)
             continue
         for row in trial_rows:
             peaks = forces.get(row["point"])

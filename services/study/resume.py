@@ -37,9 +37,11 @@ def resume(out: Path, design: StudyDesign, trials: list[Trial]) -> Resumed:
         return Resumed({}, 0.0)
     saved = json.loads(study_json.read_text())
     wanted = json.loads(json.dumps(design.as_dict()))  # tuples as lists, as saved
-    if saved.get("design") != wanted:
-        before = saved.get("design") or {}
-        changed = sorted(k for k in {*before, *wanted} if before.get(k) != wanted.get(k))
+    before = saved.get("design") or {}
+    # A key one side lacks counts as None (no delay, λ as fitted): a study saved before an
+    # option existed still resumes under its default.
+    changed = sorted(k for k in {*before, *wanted} if before.get(k) != wanted.get(k))
+    if changed:
         raise ValueError(
             f"--resume: the study in {out} has another design (differs in "
             f"{', '.join(changed)}); resume it with the same options or use another --out"

@@ -5,6 +5,8 @@ lockstep clock (in parallel where `jobs` > 1), saved as it finishes, then the re
 from __future__ import annotations
 
 import json
+import os
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -60,9 +62,11 @@ def run_study(
         for trial_id, done in earlier.finished.items():
             records[trial_id] = done.record
             rows_by_trial[trial_id] = trial_rows(done.record["trial"], done.result)
+            fill_recorded_forces(rows_by_trial[trial_id], out, {trial_id: done.record["run_dir"]})
         if earlier.finished:
             print(f"  resuming: {len(earlier.finished)} of {len(trials)} trials kept", flush=True)
     saved = (out, design, trials, records, rows_by_trial, started, prepared_s, reach, prior_wall_s)
+    saving = threading.Lock()
 
     def one(trial: Trial) -> None:
         subject, model = models[trial.patient]
@@ -87,7 +91,7 @@ def run_study(
             if run.result is not None or not (run.wall_s == 0 or "stalled" in (run.error or "")):
                 break  # retried: a stack that did not come up, a lockstep stall
         assert run is not None
-        records[trial.trial_id] = {
+        record = {
             "trial": trial.as_dict(),
             "status": "ok" if run.result is not None else "failed",
             "error": run.error,
@@ -99,9 +103,10 @@ def run_study(
             "subject": str(subject),
             "model": str(model),
         }
+        rows = None
         if run.result is not None:
-            rows_by_trial[trial.trial_id] = trial_rows(trial.as_dict(), run.result)
-            fill_recorded_forces(rows_by_trial[trial.trial_id], out, {trial.trial_id: str(run_dir)})
+            rows = trial_rows(trial.as_dict(), run.result)
+            fill_recorded_forces(rows, out, {trial.trial_id: str(run_dir)})
             total = run.result["total_s"]
             print(
                 f"  trial {trial.trial_id}: total {total:.1f} s, {run.sim_s:.0f} s simulated "
@@ -110,7 +115,11 @@ def run_study(
             )
         else:
             print(f"  trial {trial.trial_id} failed: {run.error}", flush=True)
-        _save(*saved)
+        with saving:  # trials finishing together (--jobs) save one after the other
+            records[trial.trial_id] = record
+            if rows is not None:
+                rows_by_trial[trial.trial_id] = rows
+            _save(*saved)
 
     to_run = [t for t in trials if t.trial_id not in records]
     with ThreadPoolExecutor(max(1, jobs)) as pool:
@@ -134,9 +143,15 @@ def _save(
     }
     ordered = [records[t.trial_id] for t in trials if t.trial_id in records]
     rows = [row for t in trials for row in rows_by_trial.get(t.trial_id, [])]
-    (out / "study.json").write_text(
-        json.dumps({"design": design.as_dict(), "timing": timing, "reach_miss_mm": reach}, indent=2)
-    )
-    (out / "trials.json").write_text(json.dumps(ordered, indent=2))
-    (out / "results.csv").write_text(to_csv(rows))
+    study = {"design": design.as_dict(), "timing": timing, "reach_miss_mm": reach}
+    _write(out / "study.json", json.dumps(study, indent=2))
+    _write(out / "trials.json", json.dumps(ordered, indent=2))
+    _write(out / "results.csv", to_csv(rows))
     return timing
+
+
+def _write(path: Path, text: str) -> None:
+    """Whole or not at all: a study killed mid-write must still resume."""
+    part = path.with_name(path.name + ".part")
+    part.write_text(text)
+    os.replace(part, path)

@@ -86,3 +86,24 @@ def test_a_recording_without_follower_state_says_so(tmp_path: Path):
     sink.finish()
     with pytest.raises(ValueError, match="no follower/state"):
         read_point_forces(tmp_path / "empty.mcap")
+
+
+def test_a_restarted_exam_ends_the_last_point_of_the_one_before(tmp_path: Path):
+    """Exam 1 never finished (its leader was restarted); exam 2 examines the same point."""
+    sink = McapSink(tmp_path / "two.mcap")
+    state_key, events_key = f"pleura/{SESSION}/follower/state", f"pleura/{SESSION}/exam/events"
+    template = examples()["pleura.FollowerState"]
+    _put(sink, events_key, _event(1, "exam.point_started", 0, "A"), 0)
+    for i in range(2000):
+        t = i * MS
+        if i == 1000:
+            _put(sink, events_key, _event(2, "exam.started", t), t)
+            _put(sink, events_key, _event(3, "exam.point_started", t + MS // 2, "A"), t + MS // 2)
+        fz = 10.0 if i < 1000 else 3.0
+        wrench = (0.0, 0.0, fz, 0.0, 0.0, 0.0)
+        state = template.model_copy(update={"seq": i + 1, "send_time_ns": t, "wrench": wrench})
+        _put(sink, state_key, state, t)
+    sink.finish()
+    forces = read_point_forces(tmp_path / "two.mcap")
+    assert forces["A"].impact_n == pytest.approx(3.0)  # the newest exam's, to the recording's end
+    assert forces["A"].quasi_static_n == pytest.approx(3.0)

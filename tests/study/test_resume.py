@@ -82,3 +82,11 @@ def test_another_design_is_refused_naming_what_differs(tmp_path: Path):
     other = StudyDesign(patients=DESIGN.patients, points=("left_ics4_mcl",), delay="50ms")
     with pytest.raises(ValueError, match=r"differs in delay, points"):
         resume(tmp_path, other, other.trials())
+
+
+def test_a_saved_design_without_an_option_resumes_under_its_default(tmp_path: Path):
+    _saved_study(tmp_path, DESIGN, {DESIGN.trials()[0].trial_id: "ok"})
+    saved = json.loads((tmp_path / "study.json").read_text())
+    del saved["design"]["delay"]  # written before --delay existed
+    (tmp_path / "study.json").write_text(json.dumps(saved))
+    assert len(resume(tmp_path, DESIGN, DESIGN.trials()).finished) == 1
