@@ -5,9 +5,12 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 
-from pleura_testing import free_port
+from pleura_testing import free_port, wait_for
+
+from schemas import FollowerState
+from services.site.site import Site
+from services.site.zenoh_config import TransportOptions
 
 
 def pleura(*args: str) -> list[str]:
@@ -23,7 +26,12 @@ def test_leader_and_follower_processes_exchange_and_stop_cleanly() -> None:
         text=True,
     )
     try:
-        time.sleep(0.5)
+        # The leader's 2 s must overlap the follower's loop: wait for its first state (its
+        # start-up, MuJoCo and all, takes seconds on a loaded machine).
+        options = TransportOptions(connect=[hub], listen=["tcp/127.0.0.1:0"])
+        with Site("observer", "clitest", options, stats_period_s=0) as observer:
+            states = observer.subscribe_latest(observer.keys.follower_state, FollowerState)
+            assert wait_for(lambda: states.latest() is not None, 90.0, 0.1), "no follower state"
         leader = subprocess.run(
             pleura("leader", "--session", "clitest", "--connect", hub, "--duration", "2"),
             capture_output=True,
