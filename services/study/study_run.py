@@ -120,11 +120,22 @@ def run_study(
             if rows is not None:
                 rows_by_trial[trial.trial_id] = rows
             _save(*saved)
+            done.append(time.monotonic())
+            print(f"  {progress(len(done), len(to_run), done[-1] - trials_started)}", flush=True)
 
     to_run = [t for t in trials if t.trial_id not in records]
+    done: list[float] = []
+    trials_started = time.monotonic()
     with ThreadPoolExecutor(max(1, jobs)) as pool:
         list(pool.map(one, to_run))
     return _save(*saved)
+
+
+def progress(done: int, total: int, elapsed_s: float) -> str:
+    """ "7/24 trials done, 28 min so far, about 60 min to go" (from the mean trial so far)."""
+    left = (total - done) * elapsed_s / done if done else None
+    eta = "" if left is None or done == total else f", about {left / 60:.0f} min to go"
+    return f"{done}/{total} trials done, {elapsed_s / 60:.0f} min so far{eta}"
 
 
 def _save(
