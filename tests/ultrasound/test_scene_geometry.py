@@ -1,4 +1,4 @@
-"""The ground-truth scene: pleura loft, scan lines, and a synthesised subject when present."""
+"""The ground-truth scene: pleura loft, scan lines, and the synthesised default patient."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from services.ultrasound.pleura_surface import loft_between
 
-DEFAULT_SUBJECT = Path(__file__).resolve().parents[2] / "runs" / "subjects" / "default"
+RUNS = Path(__file__).resolve().parents[2] / "runs"
 
 
 def test_the_pleura_is_lofted_only_where_ribs_run_side_by_side() -> None:
@@ -45,17 +45,19 @@ def test_scan_lines_on_the_phantom(scene, poses) -> None:
     assert np.allclose(on_rib.rib_depth_m, poses.rib_top_rest_depth, atol=1e-4)
 
 
-@pytest.mark.skipif(not DEFAULT_SUBJECT.is_dir(), reason="no synthesised default patient")
+@pytest.mark.slow
 def test_the_four_exam_points_of_the_default_patient_give_valid_frames() -> None:
     """At each exam point, probe normal to the skin with its lateral axis along the ribs, the
     ground truth's pleura shows through the intercostal space (the subject's own ribs, not
-    the fitted model's)."""
+    the fitted model's). The patient is made as the demo makes it, when it is not there."""
+    from services.demo.cli import default_patient
     from services.ultrasound.ground_truth_io import load_ground_truth
     from services.ultrasound.simulator import UltrasoundSimulator
 
-    scene = load_ground_truth(DEFAULT_SUBJECT)
+    subject = default_patient(RUNS)
+    scene = load_ground_truth(subject)
     simulator = UltrasoundSimulator(scene)
-    with np.load(DEFAULT_SUBJECT / "ground_truth" / "anatomy.npz") as data:
+    with np.load(subject / "ground_truth" / "anatomy.npz") as data:
         for side in ("right", "left"):
             for space in (2, 4):
                 name = f"{side}_ics{space}_mcl"
