@@ -12,9 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import ormsgpack
-from mcap.records import Channel, Message
 
-from services.recorder.recovery import read_records
+from services.recorder.recovery import read_messages
 
 
 @dataclass
@@ -29,27 +28,20 @@ class FixtureSeries:
 
 
 def read_fixture_series(path: Path, session: str | None = None) -> FixtureSeries:
-    topics: dict[int, str] = {}
     states: list[tuple[int, dict]] = []
     vf: list[tuple[int, bool, bool]] = []
-    for record in read_records(Path(path)):
-        if isinstance(record, Channel):
-            topics[record.id] = record.topic
-        elif isinstance(record, Message):
-            topic = topics.get(record.channel_id, "")
-            if session is not None and not topic.startswith(f"pleura/{session}/"):
-                continue
-            if topic.endswith("/follower/state"):
-                states.append((record.log_time, ormsgpack.unpackb(record.data)))
-            elif topic.endswith("/follower/vf"):
-                fields = ormsgpack.unpackb(record.data)
-                vf.append(
-                    (
-                        record.log_time,
-                        bool(fields.get("position_active")),
-                        bool(fields.get("orientation_active")),
-                    )
+    for topic, record in read_messages(Path(path), session):
+        if topic.endswith("/follower/state"):
+            states.append((record.log_time, ormsgpack.unpackb(record.data)))
+        elif topic.endswith("/follower/vf"):
+            fields = ormsgpack.unpackb(record.data)
+            vf.append(
+                (
+                    record.log_time,
+                    bool(fields.get("position_active")),
+                    bool(fields.get("orientation_active")),
                 )
+            )
     if not states:
         raise ValueError(f"{path} holds no follower/state messages")
     states.sort(key=lambda s: s[0])

@@ -20,10 +20,9 @@ from pathlib import Path
 
 import numpy as np
 import ormsgpack
-from mcap.records import Channel, Message
 
 from services.follower.contact_force import impact_peak, quasi_static_peak
-from services.recorder.recovery import read_records
+from services.recorder.recovery import read_messages
 
 _ENDS = ("exam.finished", "exam.aborted", "exam.started")
 """Events that end the span of the point before them (a new exam ends the last one's)."""
@@ -37,21 +36,12 @@ class PointForces:
 
 def read_point_forces(path: Path, session: str | None = None) -> dict[str, PointForces]:
     """Point name → its force peaks, for every point the recording saw started."""
-    topics: dict[int, str] = {}
     states: list[tuple[int, int]] = []  # (publish_time, log_time)
     forces: list[list[float]] = []
     starts: list[tuple[int, int, str]] = []  # (publish_time, log_time, point)
     ends: list[tuple[int, int]] = []
     lockstep = False
-    for record in read_records(Path(path)):
-        if isinstance(record, Channel):
-            topics[record.id] = record.topic
-            continue
-        if not isinstance(record, Message):
-            continue
-        topic = topics.get(record.channel_id, "")
-        if session is not None and not topic.startswith(f"pleura/{session}/"):
-            continue
+    for topic, record in read_messages(Path(path), session):
         if topic.endswith("/follower/state"):
             states.append((record.publish_time, record.log_time))
             forces.append(ormsgpack.unpackb(record.data)["wrench"][:3])

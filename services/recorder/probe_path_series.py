@@ -7,10 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import ormsgpack
-from mcap.records import Channel, Message
 
 from schemas import AnatomyModel, decode
-from services.recorder.recovery import read_records
+from services.recorder.recovery import read_messages
 
 
 @dataclass
@@ -37,21 +36,12 @@ def _at(times: np.ndarray, event_t: list[int], values: list[bool]) -> np.ndarray
 
 def read_probe_path(path: Path, session: str | None = None, every: int = 10) -> ProbePathSeries:
     """Every `every`-th follower state (1 kHz is more than a figure needs)."""
-    topics: dict[int, str] = {}
     t, positions = [], []
     contact_t, contact = [], []
     vf_t, vf = [], []
     model: AnatomyModel | None = None
     n_state = 0
-    for record in read_records(Path(path)):
-        if isinstance(record, Channel):
-            topics[record.id] = record.topic
-            continue
-        if not isinstance(record, Message):
-            continue
-        topic = topics.get(record.channel_id, "")
-        if session is not None and not topic.startswith(f"pleura/{session}/"):
-            continue
+    for topic, record in read_messages(Path(path), session):
         if topic.endswith("/follower/state"):
             n_state += 1
             if n_state % every == 0:

@@ -55,6 +55,20 @@ class _CountingFile:
         self._file.close()
 
 
+def read_messages(path: Path, session: str | None = None) -> Iterator[tuple[str, Message]]:
+    """(topic, message) of every message in file order, up to the last complete record;
+    with `session`, only that session's keys (`pleura/{session}/...`)."""
+    topics: dict[int, str] = {}
+    prefix = None if session is None else f"pleura/{session}/"
+    for record in read_records(Path(path)):
+        if isinstance(record, Channel):
+            topics[record.id] = record.topic
+        elif isinstance(record, Message):
+            topic = topics.get(record.channel_id, "")
+            if prefix is None or topic.startswith(prefix):
+                yield topic, record
+
+
 def read_records(path: Path, state: ReadState | None = None) -> Iterator[McapRecord]:
     """Schemas, channels, messages, metadata and attachments in file order, up to the last
     complete record; `state` tells afterwards whether the file was complete."""

@@ -39,25 +39,39 @@ def _event(seq: int, kind: str, t_ns: int, point: str | None = None) -> ExamEven
     return ExamEvent(epoch=3, seq=seq, send_time_ns=t_ns, site="leader", kind=kind, point=point)
 
 
+STATE_KEY = f"pleura/{SESSION}/follower/state"
+EVENTS_KEY = f"pleura/{SESSION}/exam/events"
+
+
+def _record(path: Path, fz, events: dict[int, list[tuple[int, ExamEvent]]], n: int) -> None:
+    """`n` follower states at 1 kHz with force z `fz(i)`; before state i, `events[i]`
+    (each at its own time)."""
+    sink = McapSink(path, chunk_size=20_000)
+    template = examples()["pleura.FollowerState"]
+    for i in range(n):
+        t = i * MS
+        for at, event in events.get(i, []):
+            _put(sink, EVENTS_KEY, event, at)
+        wrench = (0.0, 0.0, fz(i), 0.0, 0.0, 0.0)
+        state = template.model_copy(update={"seq": i + 1, "send_time_ns": t, "wrench": wrench})
+        _put(sink, STATE_KEY, state, t)
+    sink.finish()
+
+
 def _recording(path: Path) -> None:
     """Point A (0–1 s): 5 N held, one 40 N cycle. Point B (1–2 s): 8 N held 100 ms, no
     spike. After the exam (2–2.5 s): 90 N, which belongs to no point."""
-    sink = McapSink(path, chunk_size=20_000)
-    state_key, events_key = f"pleura/{SESSION}/follower/state", f"pleura/{SESSION}/exam/events"
-    template = examples()["pleura.FollowerState"]
-    _put(sink, events_key, _event(1, "exam.point_started", 0, "A"), 0)
-    for i in range(2500):
-        t = i * MS
-        if i == 1000:
-            _put(sink, events_key, _event(2, "exam.point_started", t, "B"), t)
-        if i == 2000:
-            _put(sink, events_key, _event(3, "exam.finished", t), t)
-        fz = 5.0 if i < 1000 else (8.0 if 1400 <= i < 1500 else 1.0)
-        fz = 40.0 if i == 500 else (90.0 if i >= 2000 else fz)
-        wrench = (0.0, 0.0, -fz, 0.0, 0.0, 0.0)
-        state = template.model_copy(update={"seq": i + 1, "send_time_ns": t, "wrench": wrench})
-        _put(sink, state_key, state, t)
-    sink.finish()
+
+    def fz(i: int) -> float:
+        held = 5.0 if i < 1000 else (8.0 if 1400 <= i < 1500 else 1.0)
+        return -(40.0 if i == 500 else (90.0 if i >= 2000 else held))
+
+    events = {
+        0: [(0, _event(1, "exam.point_started", 0, "A"))],
+        1000: [(1000 * MS, _event(2, "exam.point_started", 1000 * MS, "B"))],
+        2000: [(2000 * MS, _event(3, "exam.finished", 2000 * MS))],
+    }
+    _record(path, fz, events, 2500)
 
 
 def test_each_point_gets_the_peaks_of_its_own_span(tmp_path: Path):
@@ -90,20 +104,15 @@ def test_a_recording_without_follower_state_says_so(tmp_path: Path):
 
 def test_a_restarted_exam_ends_the_last_point_of_the_one_before(tmp_path: Path):
     """Exam 1 never finished (its leader was restarted); exam 2 examines the same point."""
-    sink = McapSink(tmp_path / "two.mcap")
-    state_key, events_key = f"pleura/{SESSION}/follower/state", f"pleura/{SESSION}/exam/events"
-    template = examples()["pleura.FollowerState"]
-    _put(sink, events_key, _event(1, "exam.point_started", 0, "A"), 0)
-    for i in range(2000):
-        t = i * MS
-        if i == 1000:
-            _put(sink, events_key, _event(2, "exam.started", t), t)
-            _put(sink, events_key, _event(3, "exam.point_started", t + MS // 2, "A"), t + MS // 2)
-        fz = 10.0 if i < 1000 else 3.0
-        wrench = (0.0, 0.0, fz, 0.0, 0.0, 0.0)
-        state = template.model_copy(update={"seq": i + 1, "send_time_ns": t, "wrench": wrench})
-        _put(sink, state_key, state, t)
-    sink.finish()
+    restart, again = 1000 * MS, 1000 * MS + MS // 2
+    events = {
+        0: [(0, _event(1, "exam.point_started", 0, "A"))],
+        1000: [
+            (restart, _event(2, "exam.started", restart)),
+            (again, _event(3, "exam.point_started", again, "A")),
+        ],
+    }
+    _record(tmp_path / "two.mcap", lambda i: 10.0 if i < 1000 else 3.0, events, 2000)
     forces = read_point_forces(tmp_path / "two.mcap")
     assert forces["A"].impact_n == pytest.approx(3.0)  # the newest exam's, to the recording's end
     assert forces["A"].quasi_static_n == pytest.approx(3.0)
