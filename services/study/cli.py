@@ -67,6 +67,7 @@ def run_study(args: argparse.Namespace) -> int:
     from services.exam.points import parse_points
     from services.study.design import StudyDesign, patient_names
     from services.study.report import regenerate
+    from services.study.resume import overwrite_warning
     from services.study.study_run import run_study as run
 
     if args.delay:
@@ -103,6 +104,9 @@ def run_study(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"study-{datetime.now():%Y%m%d-%H%M%S}"
     trials = design.trials()
     print(f"pleura study: {len(trials)} trials, {args.jobs} at a time, writing {out}/", flush=True)
+    warning = overwrite_warning(out, args.resume)
+    if warning:
+        print(f"  warning: {warning}", flush=True)
     timing = run(
         design, out, args.subjects_root, jobs=args.jobs, budget_s=args.budget, resume=args.resume
     )

@@ -58,3 +58,13 @@ def resume(out: Path, design: StudyDesign, trials: list[Trial]) -> Resumed:
         if result_path.exists():
             finished[trial.trial_id] = Finished(record, json.loads(result_path.read_text()))
     return Resumed(finished, float(saved.get("timing", {}).get("wall_s", 0.0)))
+
+
+def overwrite_warning(out: Path, resuming: bool) -> str | None:
+    """What to tell a user who starts a study, without --resume, where one was saved."""
+    if resuming or not (Path(out) / "study.json").exists():
+        return None
+    return (
+        f"{out} already holds a study: its trials run again and are overwritten "
+        "(stop now and add --resume to keep the finished ones)"
+    )

@@ -12,7 +12,7 @@ import pytest
 from services.study import study_run
 from services.study.design import StudyDesign
 from services.study.results_table import trial_rows
-from services.study.resume import resume
+from services.study.resume import overwrite_warning, resume
 
 
 def _result(total_s: float) -> dict:
@@ -90,3 +90,10 @@ def test_a_saved_design_without_an_option_resumes_under_its_default(tmp_path: Pa
     del saved["design"]["delay"]  # written before --delay existed
     (tmp_path / "study.json").write_text(json.dumps(saved))
     assert len(resume(tmp_path, DESIGN, DESIGN.trials()).finished) == 1
+
+
+def test_starting_over_a_saved_study_without_resume_is_warned(tmp_path: Path):
+    assert overwrite_warning(tmp_path, resuming=False) is None  # nothing saved there
+    _saved_study(tmp_path, DESIGN, {DESIGN.trials()[0].trial_id: "ok"})
+    assert "--resume" in overwrite_warning(tmp_path, resuming=False)
+    assert overwrite_warning(tmp_path, resuming=True) is None
