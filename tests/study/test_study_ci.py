@@ -35,7 +35,7 @@ def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
         assert math.isfinite(r["scored_s"]) and 0 < r["scored_s"] <= 240.0
         assert (out / "trials" / r["trial_id"] / "trial.mcap").stat().st_size > 0
         # the recorded peaks: the quasi-static force within the follower's 10 N limit
-        assert 0 < r["quasi_static_force_n"] <= 10.0 <= 10.0 + r["impact_force_n"]
+        assert 0 < r["quasi_static_force_n"] <= 10.0
         assert r["impact_force_n"] >= r["quasi_static_force_n"]
     stats = json.loads((out / "stats.json").read_text())
     assert stats["profiles"]["expert"]["total_s"]["n"] == 1
