@@ -181,7 +181,6 @@ def _device_and_exam(args: argparse.Namespace, site):
 
 
 def _virtual_operator(args: argparse.Namespace, site):
-
     from schemas import AnatomyModel
     from services.leader.operator_belief import OperatorBelief
     from services.leader.operator_profile import load_profile

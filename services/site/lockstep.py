@@ -235,15 +235,13 @@ class LockstepParticipant(LockstepClock):
         cond = self._cond
         while True:
             with cond:
-                while not self._stopped and (
-                    self._now >= deadline_ns or self._now == self._acked_ns
-                ):
-                    if self._now >= deadline_ns:
-                        return True
+                while not self._stopped and self._now < deadline_ns and self._now == self._acked_ns:
                     cond.wait(timeout=0.5)
                 if self._stopped:
                     return False
-                granted = self._now
+                if self._now >= deadline_ns:
+                    return True
+                granted = self._now  # a tick short of the deadline, not yet acknowledged
             self._ack(granted)  # outside the lock: the tick handler needs it
             self._acked_ns = granted
 

@@ -177,34 +177,34 @@ class NetworkInjector:
         self, key: str, direction: Direction, deliver: Callable[[], None], now_ns: int
     ) -> None:
         """Deliver now, later (delay line) or never (dropped), as the key's rule says."""
-        stream = self._tables[direction].get(key, _UNRESOLVED)
+        stream = self._stream(key, direction)
         if stream is None:
             deliver()
             return
-        if stream is _UNRESOLVED:
-            stream = self._resolve(key, direction)
-            if stream is None:
-                deliver()
-                return
-        self._route_modelled(stream, deliver, now_ns)  # type: ignore[arg-type]
+        self._route_modelled(stream, deliver, now_ns)
 
     def sim_release(self, key: str, direction: Direction, sent_ns: int) -> int | None:
         """Simulated time (lockstep): when the key's model releases a sample sent at
         `sent_ns` (itself when unmodelled), or None when it drops it. Nothing is scheduled:
         the caller holds the sample until its clock gets there (see SimTimeHold). Called in
         each key's arrival order, so a seeded run decides the same on every run."""
-        stream = self._tables[direction].get(key, _UNRESOLVED)
-        if stream is _UNRESOLVED:
-            stream = self._resolve(key, direction)
+        stream = self._stream(key, direction)
         if stream is None:
             return sent_ns
-        with stream.lock:  # type: ignore[union-attr]
-            release = stream.model.decide(sent_ns)  # type: ignore[union-attr]
+        with stream.lock:
+            release = stream.model.decide(sent_ns)
             if release is None:
-                stream.dropped += 1  # type: ignore[union-attr]
+                stream.dropped += 1
             elif release > sent_ns:
-                stream.delayed += 1  # type: ignore[union-attr]
+                stream.delayed += 1
         return release
+
+    def _stream(self, key: str, direction: Direction) -> _Stream | None:
+        """The key's modelled stream, or None when it passes unchanged."""
+        found = self._tables[direction].get(key, _UNRESOLVED)
+        if found is _UNRESOLVED:
+            return self._resolve(key, direction)
+        return found  # type: ignore[return-value]
 
     def _route_modelled(self, stream: _Stream, deliver: Callable[[], None], now_ns: int) -> None:
         # Fetch (or start) the timer before taking the stream lock: lock order is always

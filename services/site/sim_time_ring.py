@@ -40,24 +40,27 @@ class SimTimeRing(Generic[M]):
         while (sample := self._subscriber.try_recv()) is not None:
             self._raw.append(sample.payload.to_bytes())
 
-    def _time_of(self, i: int) -> int:
-        """Simulated time of the i-th raw sample (-1 for one that does not decode)."""
+    def _decoded(self, i: int) -> tuple[int, M | None]:
+        """Simulated time and message of the i-th raw sample (-1, None: it does not decode
+        or has no simulated time)."""
         try:
             message = decode(self._raw[i], self.cls)
         except PayloadError as exc:
             self.invalid += 1
             if self.invalid <= 5:
                 log.warning("dropped payload on %s: %s", self.key, exc)
-            return -1
+            return -1, None
         sim_time = getattr(message, "sim_time_ns", None)
-        return -1 if sim_time is None else int(sim_time)
+        if sim_time is None:
+            return -1, None
+        return int(sim_time), message  # type: ignore[return-value]
 
     def at(self, t_ns: int, timeout_s: float = 30.0, stopped=lambda: False) -> M | None:
         """The message of simulated time `t_ns`; samples before it are dropped. None when
         none has that time (counted in `missing`), on timeout or once `stopped()`."""
         waited = time.monotonic()
         self._pull()
-        while not self._raw or self._time_of(len(self._raw) - 1) < t_ns:
+        while not self._raw or self._decoded(len(self._raw) - 1)[0] < t_ns:
             if stopped() or time.monotonic() - waited > timeout_s:
                 return None
             time.sleep(0.0001)
@@ -65,14 +68,14 @@ class SimTimeRing(Generic[M]):
         lo, hi = 0, len(self._raw) - 1  # the newest is at or after t: search the first >= t
         while lo < hi:
             mid = (lo + hi) // 2
-            if self._time_of(mid) < t_ns:
+            if self._decoded(mid)[0] < t_ns:
                 lo = mid + 1
             else:
                 hi = mid
         for _ in range(lo):
             self._raw.popleft()
-        message = decode(self._raw[0], self.cls)
-        if getattr(message, "sim_time_ns", None) != t_ns:
+        sim_time, message = self._decoded(0)
+        if sim_time != t_ns:
             self.missing += 1
             return None
         return message
