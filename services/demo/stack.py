@@ -93,10 +93,13 @@ class SiteProcesses:
         """The model id once the follower's VF status names one (its fixtures are built)."""
         import ormsgpack
 
+        from schemas.batch import payloads_in
+
         seen: list[str] = []
 
         def on_vf(sample) -> None:
-            model_id = ormsgpack.unpackb(sample.payload.to_bytes()).get("model_id")
+            newest = payloads_in(sample.payload.to_bytes())[-1]
+            model_id = ormsgpack.unpackb(newest).get("model_id")
             if model_id:
                 seen.append(model_id)
 

@@ -1,9 +1,10 @@
 """`pleura record`: every sample on `pleura/**` (or given key expressions) into one MCAP file.
 
 Thin Zenoh edge: the subscriber callback only copies the key, encoding and payload bytes
-with the receive time into a bounded queue (a full queue is counted, never blocks Zenoh);
-one writer thread turns the queue into MCAP records (raw payload bytes, no re-encoding),
-keeps the run's metadata current and closes chunks by size or age. Stopping (SIGINT/SIGTERM)
+with the receive time (each message of a lockstep site's batch on its own) into a bounded
+queue (a full queue is counted, never blocks Zenoh); one writer thread turns the queue into
+MCAP records (raw payload bytes, no re-encoding), keeps the run's metadata current and
+closes chunks by size or age. Stopping (SIGINT/SIGTERM)
 closes the Zenoh session first, drains the queue, then writes the summary and indexes.
 """
 
@@ -20,7 +21,8 @@ from typing import Any
 import ormsgpack
 import zenoh
 
-from schemas import SessionKeys
+from schemas import PayloadError, SessionKeys
+from schemas.batch import element_encoding, is_batch, unpack_batch
 from services.recorder.mcap_sink import McapSink
 from services.recorder.run_metadata import RunMetadata
 from services.recorder.sample_queue import RawSample, SampleQueue
@@ -68,6 +70,18 @@ def _fields(payload: bytes) -> dict[str, Any] | None:
     except Exception:  # not msgpack: record it anyway, without a sender time
         return None
     return fields if isinstance(fields, dict) else None
+
+
+def _messages(encoding: str, payload: bytes) -> list[tuple[str, bytes]]:
+    """The messages a sample carries, each with its own encoding: a lockstep site's batch
+    (schemas.batch) is recorded as the messages in it; a malformed batch as it came."""
+    inner = element_encoding(encoding)
+    if inner is None or not is_batch(payload):
+        return [(encoding, payload)]
+    try:
+        return [(inner, element) for element in unpack_batch(payload)]
+    except PayloadError:
+        return [(encoding, payload)]
 
 
 class Recorder:
@@ -150,25 +164,17 @@ class Recorder:
         recv = time.monotonic_ns()
         if sample.kind != zenoh.SampleKind.PUT:
             return
-        self.received += 1
-        self.queue.offer(
-            RawSample(
-                str(sample.key_expr), str(sample.encoding), sample.payload.to_bytes(), recv, True
-            )
-        )
+        key = str(sample.key_expr)
+        for encoding, payload in _messages(str(sample.encoding), sample.payload.to_bytes()):
+            self.received += 1
+            self.queue.offer(RawSample(key, encoding, payload, recv, True))
 
     def _on_meta_only(self, sample: zenoh.Sample) -> None:
         recv = time.monotonic_ns()
         if sample.kind == zenoh.SampleKind.PUT:
-            self._side.append(
-                RawSample(
-                    str(sample.key_expr),
-                    str(sample.encoding),
-                    sample.payload.to_bytes(),
-                    recv,
-                    False,
-                )
-            )
+            key = str(sample.key_expr)
+            for encoding, payload in _messages(str(sample.encoding), sample.payload.to_bytes()):
+                self._side.append(RawSample(key, encoding, payload, recv, False))
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)

@@ -30,6 +30,10 @@ ANATOMY = "pleura.anatomy"
 SUMMARY = "pleura.summary"
 
 _STAMP_FIELDS = ("epoch", "seq", "send_time_ns", SCHEMA_FIELD, VERSION_FIELD)
+_METADATA_SCHEMAS = frozenset(
+    ("pleura.SiteSettings", "pleura.NetworkSettings", "pleura.AnatomyModel")
+)
+"""The schemas whose messages feed the run's metadata."""
 
 
 def _json(value: Any) -> str:
@@ -74,6 +78,7 @@ class RunMetadata:
     network_settings: dict[str, str] = field(default_factory=dict)
     seeds: dict[str, str] = field(default_factory=dict)
     anatomy: dict[str, str] = field(default_factory=dict)
+    _keys_seen: set[str] = field(default_factory=set, repr=False)
 
     def __post_init__(self) -> None:
         if self.session:
@@ -110,17 +115,21 @@ class RunMetadata:
     def on_sample(self, key: str, fields: dict[str, Any] | None) -> list[tuple[str, dict]]:
         """Account for a sample; `fields` is its unpacked msgpack map (None if not a map)."""
         out: list[tuple[str, dict]] = []
-        session = session_of(key)
-        if session is not None and session not in self.sessions:
-            self.sessions.add(session)
-            out.append((RECORDING, {"sessions_seen": ",".join(sorted(self.sessions))}))
+        if key not in self._keys_seen:  # a key's session is looked at once
+            self._keys_seen.add(key)
+            session = session_of(key)
+            if session is not None and session not in self.sessions:
+                self.sessions.add(session)
+                out.append((RECORDING, {"sessions_seen": ",".join(sorted(self.sessions))}))
         if fields is None:
             return out
-        schema = expected_schema(key)
         name = fields.get(SCHEMA_FIELD)
+        if name not in _METADATA_SCHEMAS:
+            return out  # the common case (the 1 kHz streams): nothing more per sample
+        schema = expected_schema(key)
         if schema is None or name != schema.SCHEMA:
             return out
-        who = site_of(key)
+        session, who = session_of(key), site_of(key)
         content = {k: v for k, v in fields.items() if k not in _STAMP_FIELDS}
         if name == "pleura.SiteSettings" and who is not None:
             out += self._set(self.site_settings, SITE_SETTINGS, who, _json(content))

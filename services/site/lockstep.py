@@ -36,6 +36,9 @@ from services.site.site import Received, Site
 
 log = logging.getLogger("pleura.lockstep")
 
+FIRST_TICK = "lockstep: first tick"
+"""Logged by the driver with the system-wide monotonic time (a trial's wall clock starts)."""
+
 
 class LockstepDriver:
     """Clock of the driving site: time jumps to each deadline once participants caught up."""
@@ -138,13 +141,17 @@ class LockstepDriver:
         assert self._site is not None
         with self._cond:
             relayed = {str(a.epoch): dict(a.published) for a in self._acked.values()}
+        if not self.ticks:
+            log.info("%s at monotonic %.6f s", FIRST_TICK, time.monotonic())
         self.ticks += 1
+        published = stream_seqs(self._site)
+        self._site.flush_held()  # the quantum's states, one sample per stream, before the tick
         self._tick_pub.publish(
             sim_time_ns=deadline_ns,
             period_ns=self.period_ns,
             quantum=self.quantum,
             lookahead=self.lookahead,
-            published=stream_seqs(self._site),
+            published=published,
             relayed=relayed,
         )
 
@@ -252,9 +259,9 @@ class LockstepParticipant(LockstepClock):
 
     def _ack(self, deadline_ns: int) -> None:
         assert self._site is not None
-        self._ack_pub.publish(
-            site=self._site.name, sim_time_ns=deadline_ns, published=stream_seqs(self._site)
-        )
+        published = stream_seqs(self._site)
+        self._site.flush_held()  # the outputs of the cycles acknowledged, before the ack
+        self._ack_pub.publish(site=self._site.name, sim_time_ns=deadline_ns, published=published)
 
 
 def stream_seqs(site: Site) -> dict[str, int]:

@@ -5,7 +5,8 @@ the lockstep clock each frame must show the state of its own instant, though the
 already have published a lookahead further. A held subscription would do, but decoding 1000
 states per simulated second cost that process more than its rendering. Here Zenoh keeps the
 raw samples in its ring (no Python per sample), and `at(t)` decodes only the few a binary
-search over them needs. The samples of one sender arrive in order, one per instant.
+search over them needs. The samples of one sender arrive in order, one per instant (a
+batch's elements in turn).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Generic, TypeVar
 import zenoh
 
 from schemas import Message, PayloadError, decode
+from schemas.batch import payloads_in
 
 log = logging.getLogger("pleura.site")
 
@@ -38,7 +40,15 @@ class SimTimeRing(Generic[M]):
 
     def _pull(self) -> None:
         while (sample := self._subscriber.try_recv()) is not None:
-            self._raw.append(sample.payload.to_bytes())
+            try:
+                self._raw.extend(payloads_in(sample.payload.to_bytes()))
+            except PayloadError as exc:
+                self._count_invalid(exc)
+
+    def _count_invalid(self, exc: PayloadError) -> None:
+        self.invalid += 1
+        if self.invalid <= 5:
+            log.warning("dropped payload on %s: %s", self.key, exc)
 
     def _decoded(self, i: int) -> tuple[int, M | None]:
         """Simulated time and message of the i-th raw sample (-1, None: it does not decode
@@ -46,9 +56,7 @@ class SimTimeRing(Generic[M]):
         try:
             message = decode(self._raw[i], self.cls)
         except PayloadError as exc:
-            self.invalid += 1
-            if self.invalid <= 5:
-                log.warning("dropped payload on %s: %s", self.key, exc)
+            self._count_invalid(exc)
             return -1, None
         sim_time = getattr(message, "sim_time_ns", None)
         if sim_time is None:

@@ -37,6 +37,7 @@ from schemas import (
     encoding_for,
     expected_schema,
 )
+from schemas.batch import batch_encoding, is_batch, pack_batch, unpack_batch
 from schemas.codec import encode_fields
 from services import __version__
 from services.site.clock import Clock, WallClock
@@ -123,6 +124,12 @@ class Publisher(Generic[M]):
             # congestion would stall the run for good, and blocking costs only wall time.
             qos["congestion_control"] = zenoh.CongestionControl.BLOCK
         self._publisher = site.session.declare_publisher(key, encoding=self._encoding, **qos)
+        self._held: list[bytes] | None = None
+        """Lockstep, 1 kHz streams: payloads held back for the next hand-off (`flush`)."""
+        if site.clock.name == "lockstep" and kind is StreamKind.CONTROL and cls.SIM_TIMED:
+            self._held = []
+            self._held_lock = threading.Lock()
+            self._batch_encoding = zenoh.Encoding(batch_encoding(cls))
 
     def publish(self, **fields: Any) -> M:
         """Build (validated), stamp, encode and send a stream message; returns it."""
@@ -159,12 +166,30 @@ class Publisher(Generic[M]):
         self.put_bytes(payload)
 
     def put_bytes(self, payload: bytes) -> None:
+        if self._held is not None:
+            with self._held_lock:
+                self._held.append(payload)
+            return
         publisher = self._publisher
         injector = self.site.injector
         if injector.unmodelled(self.key, "out"):
             publisher.put(payload)  # the common case, without a closure per sample
             return
         injector.route(self.key, "out", lambda: publisher.put(payload), time.monotonic_ns())
+
+    def flush(self) -> int:
+        """Send the payloads held for the hand-off, as one sample (a batch of several, see
+        schemas.batch); returns how many. Receivers need them only from the hand-off on,
+        so one `put` per quantum does what one per cycle did."""
+        if not self._held:
+            return 0
+        with self._held_lock:
+            held, self._held = self._held, []
+        if len(held) == 1:
+            self._publisher.put(held[0])
+        else:
+            self._publisher.put(pack_batch(held), encoding=self._batch_encoding)
+        return len(held)
 
     def undeclare(self) -> None:
         self._publisher.undeclare()
@@ -212,6 +237,18 @@ class Subscription(Generic[M]):
         arrival = time.monotonic_ns()
         key = self._fixed_key or str(sample.key_expr)
         payload = sample.payload.to_bytes()
+        if not is_batch(payload):
+            self._take(key, arrival, payload)
+            return
+        try:
+            payloads = unpack_batch(payload)
+        except PayloadError as exc:
+            self._invalid(key, exc)
+            return
+        for element in payloads:  # a lockstep site's hand-off: each as if it came alone
+            self._take(key, arrival, element)
+
+    def _take(self, key: str, arrival: int, payload: bytes) -> None:
         take = self._note if self.deferred else self._accept
         injector = self.site.injector
         if self.site.sim_hold is not None or injector.unmodelled(key, "in"):
@@ -248,8 +285,7 @@ class Subscription(Generic[M]):
         try:
             message = decode(payload, self.cls or expected_schema(key))
         except PayloadError as exc:
-            counters.invalid[exc.reason] += 1
-            self.site._log_invalid(key, exc, counters.invalid[exc.reason])
+            self._invalid(key, exc)
             return
         verdict = SeqVerdict.IN_ORDER
         stream = isinstance(message, StreamMessage)
@@ -277,6 +313,11 @@ class Subscription(Generic[M]):
         if stream:  # after the hold took it: a lockstep clock waiting on this may go on
             delivered = counters.delivered
             delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
+
+    def _invalid(self, key: str, exc: PayloadError) -> None:
+        counters = self._counters(key)
+        counters.invalid[exc.reason] += 1
+        self.site._log_invalid(key, exc, counters.invalid[exc.reason])
 
     def _hand_on(self, received: Received[M]) -> None:
         if self.closed:
@@ -333,7 +374,9 @@ class LatestSubscription(Generic[M]):
         sample = self._subscriber.try_recv()
         if sample is not None:
             try:
-                message = decode(sample.payload.to_bytes(), self.cls)
+                payload = sample.payload.to_bytes()
+                newest = unpack_batch(payload)[-1] if is_batch(payload) else payload
+                message = decode(newest, self.cls)
             except PayloadError as exc:
                 self.invalid += 1
                 self.site._log_invalid(self.key, exc, self.invalid)
@@ -422,6 +465,7 @@ class Site:
             subscription.closed = True
         self.injector.close()
         if self.session is not None and not self.session.is_closed():
+            self.flush_held()  # a lockstep site's last cycles are recorded too
             for subscription in self._subscriptions:
                 try:
                     subscription.undeclare()
@@ -574,6 +618,11 @@ class Site:
         if not found:
             return None
         return max(c.delivered.get(epoch, 0) for c in found)
+
+    def flush_held(self) -> None:
+        """A lockstep hand-off: send what every stream held back (see Publisher.flush)."""
+        for publisher in list(self._publishers.values()):
+            publisher.flush()
 
     def published_seqs(self) -> dict[str, int]:
         """Last sequence number sent on each of this site's stream keys."""

@@ -1,9 +1,11 @@
 """One trial: the whole stack on the lockstep clock, as processes on a loopback hub.
 
-The follower drives the clock and waits for the leader and the ultrasound each tick. The
-order of start-up keeps the first simulated tick from arriving before every participant's
-loop runs (see `start_participants`); the fixtures of the served model are built before the
-first tick, so both conditions start from the same simulated instant.
+The follower drives the clock and waits for the leader and the ultrasound each tick; it
+ticks first once both say ready, which each does only when its loop waits for its first
+deadline. The ultrasound starts with the follower, so its start-up overlaps the building of
+the fixtures; the fixtures of the served model are built before the first tick, so both
+conditions start from the same simulated instant. The trial's wall time runs from the
+first tick to the leader's exit.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 import psutil
 
 from services.demo.stack import SiteProcesses
+from services.site.lockstep import FIRST_TICK
 
 LOCKSTEP_QUANTUM = 5
 """Cycles the follower runs per lockstep hand-off in a trial (see services/site/lockstep.py)."""
@@ -40,22 +43,6 @@ class TrialRun:
     @property
     def speedup(self) -> float | None:
         return self.sim_s / self.wall_s if self.wall_s > 0 and self.sim_s > 0 else None
-
-
-def wait_idle(pid: int, timeout_s: float, cpu_pct: float = 5.0, window_s: float = 1.0) -> bool:
-    """Until process `pid` uses less than `cpu_pct` % of a core over `window_s` (a lockstep
-    participant blocked in its first wait for a tick)."""
-    deadline = time.monotonic() + timeout_s
-    proc = psutil.Process(pid)
-    proc.cpu_percent(None)
-    while time.monotonic() < deadline:
-        time.sleep(window_s)
-        try:
-            if proc.cpu_percent(None) < cpu_pct:
-                return True
-        except psutil.NoSuchProcess:
-            return False
-    return False
 
 
 def run_trial(
@@ -104,6 +91,8 @@ def run_trial(
             record_args = ["record", "--session", session, "--rt-priority", "0", *peer]
             stack.start("recorder", [*record_args, "-o", mcap])
             sites.append("recorder")
+        stack.start("ultrasound", ["us", *lock, *peer, "--nice", "0", "--subject", str(subject)])
+        sites.append("ultrasound")
         for name, argv in (extra_sites or {}).items():
             stack.start(name, argv)
         if not stack.wait_alive(sites, 180.0):
@@ -111,10 +100,14 @@ def run_trial(
         elif stack.wait_log("follower", "fixtures of model", 300.0) is None:
             error = "the follower did not build the served model's fixtures"
         else:
-            error = start_participants(stack, leader, lock, peer, subject)
+            stack.start("leader", leader)
+            if not stack.wait_alive(["leader"], 120.0):
+                error = "the leader did not come up"
         cpu_pct = None
+        if error is None and (t0 := first_tick(stack)) is None:
+            error = "the follower did not start the clock"
         if error is None:
-            t0, cpu0 = time.monotonic(), _cpu_seconds(stack)
+            t_cpu, cpu0 = time.monotonic(), _cpu_seconds(stack)
             limit = 600.0 + 8.0 * budget_s * len(points)  # 1/8 real time at worst
             code, cpu1, stalled = None, dict(cpu0), None
             while code is None and time.monotonic() - t0 < limit and stalled is None:
@@ -123,7 +116,8 @@ def run_trial(
                 stalled = lockstep_stall(stack.log_path("follower"))
             wall_s = time.monotonic() - t0
             cpu1.update(_cpu_seconds(stack))
-            cpu_pct = {n: 100.0 * (cpu1[n] - cpu0[n]) / wall_s for n in cpu1 if n in cpu0}
+            cpu_wall = time.monotonic() - t_cpu
+            cpu_pct = {n: 100.0 * (cpu1[n] - cpu0[n]) / cpu_wall for n in cpu1 if n in cpu0}
             if stalled is not None:
                 error = f"lockstep stalled at t = {stalled / 1e9:.3f} s (a lost tick or ack)"
             elif code is None:
@@ -176,20 +170,8 @@ def _cpu_seconds(stack: SiteProcesses) -> dict[str, float]:
     return out
 
 
-def start_participants(
-    stack: SiteProcesses, leader: list[str], lock: list[str], peer: list[str], subject: Path
-) -> str | None:
-    """The leader first, then the ultrasound once the leader is blocked in its loop.
-
-    A lockstep participant says "ready" as soon as its clock is attached, before it has
-    built its device and exam; the driver's first tick may then land before the participant's
-    loop picks its first deadline, and the loop waits one tick too far (a deadlock). The
-    follower ticks only once every participant is ready, so starting the slow one (the
-    leader) first and the ultrasound (quick to its loop) last closes that window."""
-    stack.start("leader", leader)
-    if not stack.wait_alive(["leader"], 120.0):
-        return "the leader did not come up"
-    if not wait_idle(stack.procs["leader"].pid, 120.0):
-        return "the leader did not reach its loop"
-    stack.start("ultrasound", ["us", *lock, *peer, "--nice", "0", "--subject", str(subject)])
-    return None
+def first_tick(stack: SiteProcesses, timeout_s: float = 180.0) -> float | None:
+    """The monotonic time (s, system-wide) of the driver's first tick, from its log."""
+    line = stack.wait_log("follower", FIRST_TICK, timeout_s)
+    found = re.search(r"monotonic ([0-9.]+) s", line or "")
+    return float(found.group(1)) if found else None

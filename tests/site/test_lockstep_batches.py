@@ -1,0 +1,91 @@
+"""A lockstep site's 1 kHz streams go out once per hand-off, as one sample per stream; every
+receiver (a site, the ultrasound's ring, the recorder) still sees each message on its own."""
+
+from __future__ import annotations
+
+import time
+
+import ormsgpack
+import zenoh
+from mcap.reader import make_reader
+from pleura_testing import wait_for
+
+import schemas as s
+from schemas.batch import batch_encoding
+from services.recorder.recorder import Recorder, RecorderOptions
+from services.site.lockstep import LockstepParticipant
+from services.site.sim_time_ring import SimTimeRing
+from services.site.site import Site
+
+POSE = {"position": (0.5, 0.0, 0.4), "orientation": (1.0, 0.0, 0.0, 0.0)}
+MS = 1_000_000
+
+
+def test_held_commands_go_out_at_the_hand_off_and_arrive_one_by_one(hub_and_peer, tmp_path):
+    hub, peer = hub_and_peer
+    raw: list[str] = []
+    with (
+        Site("follower", "lb", hub, stats_period_s=0) as rx,
+        Site("leader", "lb", peer, clock=LockstepParticipant(), stats_period_s=0) as tx,
+    ):
+        rx.session.declare_subscriber(rx.keys.leader_cmd, lambda x: raw.append(str(x.encoding)))
+        sub = rx.subscribe(rx.keys.leader_cmd, s.LeaderCommand)
+        ring = SimTimeRing(rx.session, rx.keys.leader_cmd, s.LeaderCommand)
+        recorder = Recorder(
+            RecorderOptions(output=tmp_path / "lb.mcap", transport=peer, session="lb")
+        ).start()
+        assert wait_for(lambda: len(recorder.session.info.peers_zid()) > 0)
+        assert wait_for(lambda: len(tx.session.info.peers_zid()) > 1)
+        time.sleep(0.3)
+        pub = tx.publisher(tx.keys.leader_cmd, s.LeaderCommand)
+        for t in range(1, 6):
+            pub.send(**POSE, engaged=True, sim_time_ns=t * MS)
+        time.sleep(0.2)
+        assert raw == [] and not sub._queue  # held until the hand-off
+        tx.flush_held()
+        assert wait_for(lambda: len(sub._queue) == 5)
+        assert raw == [batch_encoding(s.LeaderCommand)]  # five messages, one sample
+        got = sub.drain()
+        assert [r.message.seq for r in got] == [1, 2, 3, 4, 5]
+        assert [r.message.sim_time_ns for r in got] == [t * MS for t in range(1, 6)]
+        assert ring.at(3 * MS, timeout_s=2.0).seq == 3
+        # a hand-off of one message sends it as it is
+        pub.send(**POSE, engaged=True, sim_time_ns=6 * MS)
+        tx.flush_held()
+        assert wait_for(lambda: len(raw) == 2)
+        assert raw[1] == s.encoding_for(s.LeaderCommand)
+        assert wait_for(lambda: len(sub._queue) == 1) and sub.drain()[0].message.seq == 6
+        # the site's last held messages go out when it closes
+        pub.send(**POSE, engaged=True, sim_time_ns=7 * MS)
+        pub.send(**POSE, engaged=True, sim_time_ns=8 * MS)
+    time.sleep(0.3)  # the sender flushed as it closed; the recorder is still listening
+    summary = recorder.stop()
+    assert summary["dropped"] == 0
+    with open(tmp_path / "lb.mcap", "rb") as f:
+        records = [
+            (ch.metadata["zenoh_encoding"], ormsgpack.unpackb(m.data), m.publish_time)
+            for _, ch, m in make_reader(f).iter_messages(topics=["pleura/lb/leader/cmd"])
+        ]
+    assert [fields["seq"] for _, fields, _ in records] == [1, 2, 3, 4, 5, 6, 7, 8]
+    assert {enc for enc, _, _ in records} == {s.encoding_for(s.LeaderCommand)}
+    assert all(pt == fields["send_time_ns"] for _, fields, pt in records)
+
+
+def test_a_malformed_batch_is_counted_and_the_stream_goes_on(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with (
+        Site("follower", "lm", hub, stats_period_s=0) as rx,
+        Site("leader", "lm", peer, clock=LockstepParticipant(), stats_period_s=0) as tx,
+    ):
+        sub = rx.subscribe(rx.keys.leader_cmd, s.LeaderCommand)
+        assert wait_for(lambda: len(tx.session.info.peers_zid()) > 0)
+        time.sleep(0.3)
+        encoding = zenoh.Encoding(batch_encoding(s.LeaderCommand))
+        tx.session.put(tx.keys.leader_cmd, ormsgpack.packb([1, 2]), encoding=encoding)
+        tx.session.put(tx.keys.leader_cmd, ormsgpack.packb([]), encoding=encoding)
+        pub = tx.publisher(tx.keys.leader_cmd, s.LeaderCommand)
+        pub.send(**POSE, engaged=True, sim_time_ns=MS)
+        pub.send(**POSE, engaged=True, sim_time_ns=2 * MS)
+        tx.flush_held()
+        assert wait_for(lambda: len(sub._queue) == 2)
+        assert sub.counters[rx.keys.leader_cmd].invalid["malformed"] == 2
