@@ -238,19 +238,24 @@ class LockstepParticipant(LockstepClock):
         )
 
     def _wait_for_tick(self, deadline_ns: int) -> bool:
-        """Until the driver allows `deadline_ns`; each tick short of it is acknowledged."""
+        """Until the driver allows `deadline_ns`. A tick short of it is acknowledged up to
+        the cycle before the deadline: this site sends nothing before its next cycle, so a
+        slower loop than the driver's (the ultrasound's 40 ms) answers once per cycle of its
+        own, not once per tick."""
         cond = self._cond
         while True:
             with cond:
-                while not self._stopped and self._now < deadline_ns and self._now == self._acked_ns:
+                while not self._stopped and self._now < deadline_ns and self._now <= self._acked_ns:
                     cond.wait(timeout=0.5)
                 if self._stopped:
                     return False
                 if self._now >= deadline_ns:
                     return True
-                granted = self._now  # a tick short of the deadline, not yet acknowledged
-            self._ack(granted)  # outside the lock: the tick handler needs it
-            self._acked_ns = granted
+                tick = self._tick  # a tick short of the deadline, not yet acknowledged
+                quiet_until = deadline_ns - (tick.period_ns if tick is not None else 0)
+                acked = max(self._now, quiet_until)
+            self._ack(acked)  # outside the lock: the tick handler needs it
+            self._acked_ns = acked
 
     @property
     def granted_ns(self) -> int:
