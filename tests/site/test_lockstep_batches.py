@@ -1,8 +1,10 @@
 """A lockstep site's 1 kHz streams go out once per hand-off, as one sample per stream; every
-receiver (a site, the ultrasound's ring, the recorder) still sees each message on its own."""
+receiver (a site, the ultrasound's ring, the recorder) still sees each message on its own.
+A participant slower than the driver answers once per cycle of its own."""
 
 from __future__ import annotations
 
+import threading
 import time
 
 import ormsgpack
@@ -13,7 +15,8 @@ from pleura_testing import wait_for
 import schemas as s
 from schemas.batch import batch_encoding
 from services.recorder.recorder import Recorder, RecorderOptions
-from services.site.lockstep import LockstepParticipant
+from services.site.lockstep import LockstepDriver, LockstepParticipant
+from services.site.rate_loop import FixedRateLoop
 from services.site.sim_time_ring import SimTimeRing
 from services.site.site import Site
 
@@ -89,3 +92,42 @@ def test_a_malformed_batch_is_counted_and_the_stream_goes_on(hub_and_peer) -> No
         tx.flush_held()
         assert wait_for(lambda: len(sub._queue) == 2)
         assert sub.counters[rx.keys.leader_cmd].invalid["malformed"] == 2
+
+
+def test_a_slow_participant_answers_once_per_cycle_of_its_own(hub_and_peer) -> None:
+    """A 25 Hz participant under a 1 kHz driver (quantum 5) acknowledges up to the cycle
+    before its next deadline: one ack per 40 ms frame, not one per 5 ms tick, and the
+    driver is still never let past what it has heard."""
+    hub, peer = hub_and_peer
+    driver = LockstepDriver(["slow"], period_ns=MS, quantum=5, lookahead=10)
+    participant = LockstepParticipant()
+    acks: list[int] = []
+    frames: list[int] = []
+    with (
+        Site("follower", "lp", hub, clock=driver, stats_period_s=0) as fs,
+        Site("slow", "lp", peer, clock=participant, stats_period_s=0) as ps,
+    ):
+        driver.attach(fs)
+        fs.subscribe(
+            fs.keys.clock_ack("slow"), s.ClockAck, lambda r: acks.append(r.message.sim_time_ns)
+        )
+        participant.attach(ps)
+        assert wait_for(lambda: len(fs.session.info.peers_zid()) > 0)
+        slow = FixedRateLoop(40 * MS, participant)
+        behind: list[int] = []
+
+        def frame(k: int, deadline: int) -> None:
+            frames.append(deadline)
+            behind.append(driver.now_ns() - deadline)  # the driver waits for this frame
+
+        thread = threading.Thread(target=slow.run, args=(frame,), kwargs={"max_cycles": 10})
+        thread.start()
+        FixedRateLoop(MS, driver).run(lambda k, d: None, max_cycles=400)
+        driver.stop()
+        participant.stop()
+        thread.join(5)
+    assert frames == [40 * MS * (i + 1) for i in range(10)]
+    assert max(behind) <= 10 * MS  # never more than the lookahead ahead of a frame
+    steady = [a for a in acks if a >= 40 * MS]
+    assert len(steady) <= 12  # about one per frame (80 ticks over those 400 ms)
+    assert all(a % (40 * MS) == 39 * MS for a in steady if a < 400 * MS)
