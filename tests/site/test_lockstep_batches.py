@@ -122,10 +122,11 @@ def test_a_slow_participant_answers_once_per_cycle_of_its_own(hub_and_peer) -> N
 
         thread = threading.Thread(target=slow.run, args=(frame,), kwargs={"max_cycles": 10})
         thread.start()
-        FixedRateLoop(MS, driver).run(lambda k, d: None, max_cycles=400)
+        # 405 cycles: the last frame's early ack (399 ms) lets the driver that far
+        FixedRateLoop(MS, driver).run(lambda k, d: None, max_cycles=405)
+        thread.join(5)  # the tick of 400 ms lets the last frame run
         driver.stop()
         participant.stop()
-        thread.join(5)
     assert frames == [40 * MS * (i + 1) for i in range(10)]
     assert max(behind) <= 10 * MS  # never more than the lookahead ahead of a frame
     steady = [a for a in acks if a >= 40 * MS]
