@@ -2,7 +2,8 @@
 
 1. One exam point (R2, expert, VF on) on the default patient, every site a process on the
    lockstep clock, as `pleura study` runs a trial (quantum 5, lookahead 10 cycles):
-   sim_speedup = simulated seconds of the exam per wall second (target ≥ 2). The same
+   sim_speedup = simulated seconds of the exam per wall second, from the follower's first
+   tick to the leader's exit (target ≥ 2; the sites' start-up is not in it). The same
    without the recorder, and the plain lockstep (quantum 1, lookahead 1: the sites take
    turns every cycle) as the baseline of the ratio.
 2. The same point live (wall clock) for `seconds`, with the web GUI process (`pleura gui`)
