@@ -4,8 +4,10 @@ This is the thin edge every service stands on. Publishing stamps sender epoch, s
 number and monotonic send time, validates and encodes; receiving decodes, validates, checks
 the sequence and counts every dropped payload with its reason, so a bad payload never reaches
 a controller and never stops the site. Both directions pass through the site's injected
-network model. Every site holds a liveliness token, answers a `latest` query for its settings
-and publishes link statistics once a second.
+network model. On the lockstep clock a site's 1 kHz streams leave once per hand-off, as one
+batch sample each (schemas.batch), which receivers take apart message by message. Every
+site holds a liveliness token, answers a `latest` query for its settings and publishes link
+statistics once a second.
 """
 
 from __future__ import annotations
