@@ -4,8 +4,8 @@ Thin Zenoh edge: the subscriber callback only copies the key, encoding and paylo
 with the receive time (each message of a lockstep site's batch on its own) into a bounded
 queue (a full queue is counted, never blocks Zenoh); one writer thread turns the queue into
 MCAP records (raw payload bytes, no re-encoding), keeps the run's metadata current and
-closes chunks by size or age. Stopping (SIGINT/SIGTERM)
-closes the Zenoh session first, drains the queue, then writes the summary and indexes.
+closes chunks by size or age. Stopping (SIGINT/SIGTERM) closes the Zenoh session first,
+drains the queue, then writes the summary and indexes.
 """
 
 from __future__ import annotations

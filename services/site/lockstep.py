@@ -252,8 +252,7 @@ class LockstepParticipant(LockstepClock):
                 if self._now >= deadline_ns:
                     return True
                 tick = self._tick  # a tick short of the deadline, not yet acknowledged
-                quiet_until = deadline_ns - (tick.period_ns if tick is not None else 0)
-                acked = max(self._now, quiet_until)
+                acked = deadline_ns - tick.period_ns if tick is not None else self._now
             self._ack(acked)  # outside the lock: the tick handler needs it
             self._acked_ns = acked
 

@@ -39,7 +39,7 @@ from schemas import (
     encoding_for,
     expected_schema,
 )
-from schemas.batch import batch_encoding, is_batch, pack_batch, unpack_batch
+from schemas.batch import batch_encoding, is_batch, pack_batch, payloads_in, unpack_batch
 from schemas.codec import encode_fields
 from services import __version__
 from services.site.clock import Clock, WallClock
@@ -376,9 +376,7 @@ class LatestSubscription(Generic[M]):
         sample = self._subscriber.try_recv()
         if sample is not None:
             try:
-                payload = sample.payload.to_bytes()
-                newest = unpack_batch(payload)[-1] if is_batch(payload) else payload
-                message = decode(newest, self.cls)
+                message = decode(payloads_in(sample.payload.to_bytes())[-1], self.cls)
             except PayloadError as exc:
                 self.invalid += 1
                 self.site._log_invalid(self.key, exc, self.invalid)
