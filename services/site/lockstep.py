@@ -27,6 +27,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from dataclasses import dataclass
 
 from schemas import ClockAck, ClockTick
 from services.site.clock import LockstepClock
@@ -38,6 +39,23 @@ log = logging.getLogger("pleura.lockstep")
 
 FIRST_TICK = "lockstep: first tick"
 """Logged by the driver with the system-wide monotonic time (a trial's wall clock starts)."""
+
+
+@dataclass
+class HandOffWaits:
+    """Wall time a lockstep loop spent waiting at hand-offs: first for the other side's
+    hand-off (the acks, or the tick), then for the samples it announced. What tells a
+    user whether a larger quantum or lookahead would pay (docs/lockstep.md)."""
+
+    handoff_s: float = 0.0
+    samples_s: float = 0.0
+
+    def add(self, start: float, handoff_in: float, end: float) -> None:
+        self.handoff_s += handoff_in - start
+        self.samples_s += end - handoff_in
+
+    def describe(self, handoff: str) -> str:
+        return f"waited {self.handoff_s:.2f} s for {handoff}, {self.samples_s:.2f} s for samples"
 
 
 class LockstepDriver:
@@ -79,6 +97,7 @@ class LockstepDriver:
         self._hold: SimTimeHold | None = None
         self.stalls = 0
         self.ticks = 0
+        self.waits = HandOffWaits()
 
     def attach(self, site: Site) -> None:
         self._site = site
@@ -115,10 +134,13 @@ class LockstepDriver:
         return self._now
 
     def sleep_until(self, deadline_ns: int) -> bool:
-        waited = time.monotonic()
+        waited = start = time.monotonic()
+        acks_at = None
         with self._cond:
             while not self._stopped:
                 acks_in = not self._missing(deadline_ns)
+                if acks_in and acks_at is None:
+                    acks_at = time.monotonic()
                 if acks_in and self._outputs_in():
                     break
                 # Acks notify; the outputs they announce may still be in flight: poll briefly.
@@ -131,6 +153,8 @@ class LockstepDriver:
             if self._stopped:
                 return False
             self._now = max(self._now, deadline_ns)
+        if self.ticks:
+            self.waits.add(start, acks_at or start, time.monotonic())
         assert self._hold is not None
         self._hold.run_until(self._now)
         return True
@@ -160,6 +184,9 @@ class LockstepDriver:
             self._stopped = True
             self._cond.notify_all()
 
+    def report(self) -> str:
+        return f"lockstep: {self.ticks} ticks; {self.waits.describe('acks')}"
+
 
 class LockstepParticipant(LockstepClock):
     """Clock of a driven site: runs its cycles up to each ClockTick, acknowledges each tick.
@@ -180,6 +207,9 @@ class LockstepParticipant(LockstepClock):
         self._acked_ns = 0
         self.stall_warn_s = 5.0
         self._announcing = False
+        self.acks = 0
+        self.waits = HandOffWaits()
+        self._first_tick_at = 0.0
 
     def attach(self, site: Site) -> None:
         self._site = site
@@ -202,6 +232,8 @@ class LockstepParticipant(LockstepClock):
             hold.driver_epoch = tick.epoch
             hold.lag_peer_ns = tick.lookahead * tick.period_ns
         self._tick = tick
+        if not self._ticked.is_set():
+            self._first_tick_at = time.monotonic()
         self._ticked.set()
         self.advance_to(tick.sim_time_ns)
 
@@ -209,8 +241,10 @@ class LockstepParticipant(LockstepClock):
         if not self._announcing:
             self._announcing = True
             threading.Thread(target=self._announce, name="lockstep-ready", daemon=True).start()
+        start = time.monotonic()
         if not self._wait_for_tick(deadline_ns):
             return False
+        ticked = time.monotonic()
         # The driver's samples up to this tick, and its peers' up to the one before, may
         # still be in flight behind the tick: wait for them.
         assert self._site is not None and self._hold is not None
@@ -223,8 +257,13 @@ class LockstepParticipant(LockstepClock):
                 waited = time.monotonic()
             time.sleep(0.0001)
         self._cycle_ns = deadline_ns
+        if self._tick is not None:  # from the first tick on: before it, the stack starts
+            self.waits.add(max(start, self._first_tick_at), ticked, time.monotonic())
         self._hold.run_until(deadline_ns)
         return True
+
+    def report(self) -> str:
+        return f"lockstep: {self.acks} acks; {self.waits.describe('ticks')}"
 
     def _tick_samples_in(self, tick: ClockTick) -> bool:
         assert self._site is not None
@@ -266,6 +305,7 @@ class LockstepParticipant(LockstepClock):
         published = stream_seqs(self._site)
         self._site.flush_held()  # the outputs of the cycles acknowledged, before the ack
         self._ack_pub.publish(site=self._site.name, sim_time_ns=deadline_ns, published=published)
+        self.acks += 1
 
 
 def stream_seqs(site: Site) -> dict[str, int]:

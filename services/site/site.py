@@ -464,6 +464,8 @@ class Site:
         for subscription in self._subscriptions:
             subscription.closed = True
         self.injector.close()
+        if (report := getattr(self.clock, "report", None)) is not None:
+            log.info("%s", report())  # a lockstep clock's hand-off waits
         if self.session is not None and not self.session.is_closed():
             self.flush_held()  # a lockstep site's last cycles are recorded too
             for subscription in self._subscriptions:

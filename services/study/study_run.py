@@ -17,7 +17,12 @@ from services.study.reachability import exam_point_reach, out_of_reach
 from services.study.recorded_forces import fill_recorded_forces
 from services.study.results_table import to_csv, trial_rows
 from services.study.resume import resume as finished_trials
-from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
+from services.study.trial_run import (
+    LOCKSTEP_LOOKAHEAD,
+    LOCKSTEP_QUANTUM,
+    run_trial,
+    trial_rt_priority,
+)
 
 
 def run_study(
@@ -87,6 +92,7 @@ def run_study(
                 budget_s=budget_s,
                 quantum=design.extra.get("lockstep_quantum", LOCKSTEP_QUANTUM),
                 lookahead=design.extra.get("lockstep_lookahead", LOCKSTEP_LOOKAHEAD),
+                rt_priority=trial_rt_priority(jobs),
             )
             if run.result is not None or not (run.wall_s == 0 or "stalled" in (run.error or "")):
                 break  # retried: a stack that did not come up, a lockstep stall

@@ -11,6 +11,7 @@ first tick to the leader's exit.
 from __future__ import annotations
 
 import json
+import os
 import re
 import time
 from dataclasses import dataclass
@@ -26,6 +27,19 @@ LOCKSTEP_QUANTUM = 5
 LOCKSTEP_LOOKAHEAD = 10
 """Cycles (ms of simulated time) a leader's command takes to apply in a trial: two quanta,
 so the follower runs one quantum while the leader runs the previous one."""
+LOCKSTEP_RT_PRIORITY = 20
+"""SCHED_FIFO priority of a trial's follower, leader and ultrasound (0: ordinary scheduling).
+A hand-off wakes a thread in another process several times a quantum; under SCHED_FIFO it
+runs at once instead of queueing behind the recorder (docs/lockstep.md)."""
+
+
+def trial_rt_priority(jobs: int, cpus: int | None = None) -> int:
+    """SCHED_FIFO only while each trial has two cores to itself: a trial's real-time sites
+    keep about 1.3 cores busy, and trials sharing cores would leave ordinary processes
+    (the recorders among them) next to nothing."""
+    cpus = cpus or os.cpu_count() or 1
+    return LOCKSTEP_RT_PRIORITY if 2 * max(1, jobs) <= cpus else 0
+
 
 _RESULT = re.compile(r"^exam result: (\{.*\})\s*$", re.M)
 _CYCLES = re.compile(r"leader: (\d+) cycles")
@@ -61,15 +75,17 @@ def run_trial(
     quantum: int = LOCKSTEP_QUANTUM,
     lookahead: int | None = LOCKSTEP_LOOKAHEAD,
     extra_sites: dict[str, list[str]] | None = None,
+    rt_priority: int = LOCKSTEP_RT_PRIORITY,
 ) -> TrialRun:
     """Run one lockstep exam and return its ExamResult (as a dict), simulated and wall
     seconds of the exam. Logs and the MCAP go to `run_dir`."""
     stack = SiteProcesses(run_dir, session)
-    # No SCHED_FIFO and no niceness on the lockstep clock: nothing runs against a deadline,
-    # every tick waits for the slowest site, and a real-time site polling for its peers'
-    # samples starves the very processes it waits for (measured: load average over 100 on
-    # 2 cores, ticks lost to DROP congestion control).
-    lock = ["--session", session, "--seed", str(seed), "--clock", "lockstep", "--rt-priority", "0"]
+    # The sites under SCHED_FIFO (`rt_priority`), the recorder not: it keeps up in the rest
+    # of the machine, and on the lockstep clock a busy receiver makes publishers block (no
+    # sample is ever dropped), never lose data. The clock's waits sleep (on conditions, or
+    # in 0.1-0.2 ms naps while a hand-off's samples land): nothing spins at that priority.
+    lock = ["--session", session, "--seed", str(seed), "--clock", "lockstep"]
+    lock += ["--rt-priority", str(rt_priority)]
     peer = stack.peer_args
     follower = ["-v", "follower", *lock, "--listen", stack.hub, "--skin", str(subject)]
     follower += ["--vf", vf, "--lockstep-participants", "leader,ultrasound"]
@@ -78,7 +94,7 @@ def run_trial(
         follower += ["--lockstep-lookahead", str(lookahead)]
     if delay:
         follower += ["--delay", delay]
-    leader = ["leader", *lock, *peer, "--device", "virtual-operator", "--profile", profile]
+    leader = ["-v", "leader", *lock, *peer, "--device", "virtual-operator", "--profile", profile]
     leader += ["--subject", str(subject), "--exam", "--points", ",".join(points), "--vf", vf]
     leader += ["--budget", str(budget_s)]
     error, wall_s = None, 0.0
@@ -91,7 +107,8 @@ def run_trial(
             record_args = ["record", "--session", session, "--rt-priority", "0", *peer]
             stack.start("recorder", [*record_args, "-o", mcap])
             sites.append("recorder")
-        stack.start("ultrasound", ["us", *lock, *peer, "--nice", "0", "--subject", str(subject)])
+        ultrasound = ["-v", "us", *lock, *peer, "--nice", "0", "--subject", str(subject)]
+        stack.start("ultrasound", ultrasound)
         sites.append("ultrasound")
         for name, argv in (extra_sites or {}).items():
             stack.start(name, argv)

@@ -56,6 +56,16 @@ def transport(args: argparse.Namespace):
     return options
 
 
+def rt_priority(args: argparse.Namespace) -> int | None:
+    """Live, this site runs in ordinary scheduling (niced): the 1 kHz loops must not feel a
+    frame's synthesis. On the lockstep clock every site waits for its frames, so it takes
+    the sites' real-time priority (--rt-priority): in ordinary scheduling, next to
+    real-time sites, its ticks reached it 3-10 ms late (docs/lockstep.md)."""
+    if getattr(args, "clock", "wall") != "lockstep":
+        return None
+    return args.rt_priority or None
+
+
 def build_simulator(args: argparse.Namespace):
     from services.ultrasound.ground_truth_scene import scene_from_ribs
     from services.ultrasound.simulator import UltrasoundSimulator
@@ -95,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
             "validity": simulator.rule.__dict__,
             "contact": simulator.contact.__dict__,
         },
+        rt_priority=rt_priority(args),
     )
     with site:
         attach_clock(clock, site)

@@ -128,6 +128,12 @@ def test_a_slow_participant_answers_once_per_cycle_of_its_own(hub_and_peer) -> N
         driver.stop()
         participant.stop()
     assert frames == [40 * MS * (i + 1) for i in range(10)]
+    # The hand-off waits each side reports: the driver waited for the frames, the slow
+    # participant mostly for ticks (it has nothing to do between its frames).
+    assert driver.report().startswith(f"lockstep: {driver.ticks} ticks; waited ")
+    assert driver.ticks == 81 and driver.waits.handoff_s > 0
+    assert participant.report().startswith(f"lockstep: {participant.acks} acks; waited ")
+    assert participant.acks == len(acks) and participant.waits.handoff_s > 0
     assert max(behind) <= 10 * MS  # never more than the lookahead ahead of a frame
     steady = [a for a in acks if a >= 40 * MS]
     assert len(steady) <= 12  # about one per frame (80 ticks over those 400 ms)
