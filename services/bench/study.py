@@ -6,14 +6,16 @@
    tick to the leader's exit (target ≥ 2; the sites' start-up is not in it). The same
    without the recorder, and the plain lockstep (quantum 1, lookahead 1: the sites take
    turns every cycle) as the baseline of the ratio.
-2. The same point live (wall clock) for `seconds`, with the web GUI process (`pleura gui`)
-   subscribed to the session and open in headless Chromium (the scene drawn, its panels
-   live) from before the leader starts to after it ends: follower_miss_pct_with_gui from
-   the follower's 1 Hz loop statistics in the recording while the leader ran. Without
+2. The exam live (wall clock) for `seconds` (its points in order, from R2, as `pleura bench
+   teleop` runs it: one point alone is done in about 10 s, too short a window for a miss
+   rate of 0.1 %), with the web GUI process (`pleura gui`) subscribed to the session and
+   open in headless Chromium (the scene drawn, its panels live) from before the leader
+   starts to after it ends: follower_miss_pct_with_gui from the follower's 1 Hz loop
+   statistics in the recording while the leader ran. Without
    Chromium (headless_browser.available()) the GUI process runs with no browser, and the
    JSON says so (`gui_in_chromium`: false).
-Last line: JSON {sim_speedup, follower_miss_pct_with_gui, gui_in_chromium, plain_sim_speedup,
-ratio_to_plain, sim_speedup_unrecorded, quantum, lookahead}.
+Last line: JSON {sim_speedup, follower_miss_pct_with_gui, gui_in_chromium, live_cycles,
+plain_sim_speedup, ratio_to_plain, sim_speedup_unrecorded, quantum, lookahead}.
 """
 
 from __future__ import annotations
@@ -62,8 +64,8 @@ def _gui_is_live(text: str) -> bool:
 
 def live_with_gui(
     subject: Path, model: Path, run_dir: Path, seconds: float
-) -> tuple[float, bool] | None:
-    """The live follower's miss % with the GUI running, and whether Chromium showed it."""
+) -> tuple[float, bool, int] | None:
+    """The live follower's miss %, whether Chromium showed the GUI, and the cycles counted."""
     if importlib.util.find_spec("services.gui.cli") is None:
         return None
     from services.gui.headless_browser import available, gui_in_chromium
@@ -91,7 +93,7 @@ def live_with_gui(
         if stack.wait_log("gui", "gui: session", 60.0) is None:
             raise RuntimeError(f"the GUI did not start serving; see {run_dir / 'gui.log'}")
         leader = ["leader", *common, *peer, "--device", "virtual-operator", "--subject"]
-        leader += [str(subject), "--exam", "--points", "R2", "--duration", str(seconds)]
+        leader += [str(subject), "--exam", "--duration", str(seconds)]
         with ExitStack() as browser:
             if no_browser is None:
                 try:
@@ -108,7 +110,8 @@ def live_with_gui(
         stack.stop()
     if not gui_alive:
         print(f"  the GUI process ended early; see {run_dir / 'gui.log'}")
-    return loop_windows(mcap, session)["follower"][1], no_browser is None
+    cycles, miss_pct = loop_windows(mcap, session)["follower"]
+    return miss_pct, no_browser is None, cycles
 
 
 def run(seconds: float = 30.0, out: Path | None = None) -> dict:
@@ -126,19 +129,20 @@ def run(seconds: float = 30.0, out: Path | None = None) -> dict:
     bare = lockstep_speedup(subject, model, root / "lockstep-unrecorded", record=False)
     print(f"  lockstep without the recorder: sim_speedup {bare['sim_speedup']:.3f}")
     live = live_with_gui(subject, model, root / "live", seconds)
-    miss, in_chromium = live if live is not None else (None, False)
+    miss, in_chromium, cycles = live if live is not None else (None, False, 0)
     if miss is None:
         print("  follower_miss_pct_with_gui: null (services/gui is not there)")
     else:
         where = "open in headless Chromium" if in_chromium else "running, no browser attached"
         print(
-            f"  live {seconds:.0f} s with the GUI {where}: "
-            f"follower misses {miss:.3f} % (target <= 0.1)"
+            f"  live exam ({seconds:.0f} s) with the GUI {where}: follower misses "
+            f"{miss:.3f} % of {cycles} cycles while the leader ran (target <= 0.1)"
         )
     result = {
         "sim_speedup": lock["sim_speedup"],
         "follower_miss_pct_with_gui": miss,
         "gui_in_chromium": in_chromium,
+        "live_cycles": cycles,
         "plain_sim_speedup": plain["sim_speedup"],
         "ratio_to_plain": ratio,
         "sim_speedup_unrecorded": bare["sim_speedup"],
