@@ -75,10 +75,13 @@ def run_trial(
     quantum: int = LOCKSTEP_QUANTUM,
     lookahead: int | None = LOCKSTEP_LOOKAHEAD,
     extra_sites: dict[str, list[str]] | None = None,
-    rt_priority: int = LOCKSTEP_RT_PRIORITY,
+    rt_priority: int | None = None,
 ) -> TrialRun:
     """Run one lockstep exam and return its ExamResult (as a dict), simulated and wall
-    seconds of the exam. Logs and the MCAP go to `run_dir`."""
+    seconds of the exam. Logs and the MCAP go to `run_dir`. `rt_priority`: the sites'
+    SCHED_FIFO priority (default: `trial_rt_priority` of one trial on this machine)."""
+    if rt_priority is None:
+        rt_priority = trial_rt_priority(1)
     stack = SiteProcesses(run_dir, session)
     # The sites under SCHED_FIFO (`rt_priority`), the recorder not: it keeps up in the rest
     # of the machine, and on the lockstep clock a busy receiver makes publishers block (no
