@@ -14,8 +14,9 @@ import multiprocessing as mp
 import time
 
 from services.site.rate_loop import FixedRateLoop
+from services.site.site_options import SITE_RT_PRIORITY
 
-RT_PRIORITY = 20
+RT_PRIORITY = SITE_RT_PRIORITY
 
 
 def _burn(work_ns: int) -> None:

@@ -21,13 +21,14 @@ from schemas import FollowerState, LeaderCommand, encode
 from services.site.qos import StreamKind, publisher_qos
 from services.site.rate_loop import FixedRateLoop
 from services.site.site import Received, Site
+from services.site.site_options import SITE_RT_PRIORITY
 from services.site.zenoh_config import TransportOptions
 
 SESSION = "benchwire"
 RAW_PING = "bench/raw/ping"
 RAW_PONG = "bench/raw/pong"
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
-RT_PRIORITY = 20
+RT_PRIORITY = SITE_RT_PRIORITY
 """As `pleura leader` and `pleura follower` run by default (where the system allows it)."""
 
 

@@ -7,6 +7,10 @@ from pathlib import Path
 
 from services.site.zenoh_config import TransportOptions
 
+SITE_RT_PRIORITY = 20
+"""The sites' SCHED_FIFO priority by default (`--rt-priority`): the 1 kHz loops and their
+network threads, above the recorder and the network model's release threads (10)."""
+
 
 def add_site_arguments(parser: argparse.ArgumentParser, site: str) -> None:
     group = parser.add_argument_group("site")
@@ -28,7 +32,7 @@ def add_site_arguments(parser: argparse.ArgumentParser, site: str) -> None:
     group.add_argument(
         "--rt-priority",
         type=int,
-        default=20,
+        default=SITE_RT_PRIORITY,
         metavar="P",
         help="run the 1 kHz loop under SCHED_FIFO priority P where the system allows it "
         "(Linux, root or CAP_SYS_NICE; the loop always sleeps between cycles); 0 turns it off",

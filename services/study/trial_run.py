@@ -21,13 +21,14 @@ import psutil
 
 from services.demo.stack import SiteProcesses
 from services.site.lockstep import FIRST_TICK
+from services.site.site_options import SITE_RT_PRIORITY
 
 LOCKSTEP_QUANTUM = 5
 """Cycles the follower runs per lockstep hand-off in a trial (see services/site/lockstep.py)."""
 LOCKSTEP_LOOKAHEAD = 10
 """Cycles (ms of simulated time) a leader's command takes to apply in a trial: two quanta,
 so the follower runs one quantum while the leader runs the previous one."""
-LOCKSTEP_RT_PRIORITY = 20
+LOCKSTEP_RT_PRIORITY = SITE_RT_PRIORITY
 """SCHED_FIFO priority of a trial's follower, leader and ultrasound (0: ordinary scheduling).
 A hand-off wakes a thread in another process several times a quantum; under SCHED_FIFO it
 runs at once instead of queueing behind the recorder (docs/lockstep.md)."""

@@ -61,7 +61,7 @@ def rt_priority(args: argparse.Namespace) -> int | None:
     frame's synthesis. On the lockstep clock every site waits for its frames, so it takes
     the sites' real-time priority (--rt-priority): in ordinary scheduling, next to
     real-time sites, its ticks reached it 3-10 ms late (docs/lockstep.md)."""
-    if getattr(args, "clock", "wall") != "lockstep":
+    if args.clock != "lockstep":
         return None
     return args.rt_priority or None
 
