@@ -24,6 +24,8 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
 FLOAT_MAX = sys.float_info.max
+_asdict = msgspec.structs.asdict
+_new = object.__new__
 
 
 def _metadata(meta: list[Any]) -> dict[str, Any]:
@@ -75,6 +77,15 @@ def _translate(annotation: Any, meta: list[Any]) -> Any:
     raise TypeError(f"no fast path for {annotation!r}")
 
 
+# A model's instance state lives in BaseModel's four slots. Setting them through their
+# descriptors, bound once, builds an instance without a lookup along the model's MRO per
+# slot: cold, between two 1 kHz samples, those lookups cost more than msgspec's decoding.
+_SET_DICT = BaseModel.__dict__["__dict__"].__set__
+_SET_FIELDS_SET = BaseModel.__dict__["__pydantic_fields_set__"].__set__
+_SET_EXTRA = BaseModel.__dict__["__pydantic_extra__"].__set__
+_SET_PRIVATE = BaseModel.__dict__["__pydantic_private__"].__set__
+
+
 class FastDecoder:
     """Decodes one schema's payloads straight into its pydantic model, or returns None."""
 
@@ -90,6 +101,8 @@ class FastDecoder:
             ("schema_", str, msgspec.field(name="_schema")),
             ("version_", str, msgspec.field(name="_v")),
         ]
+        if model.__pydantic_post_init__ is not None or model.__private_attributes__:
+            return None  # an instance built here would skip them
         names = []
         for name, info in model.model_fields.items():
             if info.alias not in (None, name):
@@ -122,13 +135,13 @@ class FastDecoder:
             return None
         if (struct.schema_, struct.version_) != accept:
             return None
-        values = msgspec.structs.asdict(struct)
+        values = _asdict(struct)
         del values["schema_"], values["version_"]
-        instance = self.model.__new__(self.model)
-        object.__setattr__(instance, "__dict__", values)
-        object.__setattr__(instance, "__pydantic_fields_set__", set(self._all_fields))
-        object.__setattr__(instance, "__pydantic_extra__", None)
-        object.__setattr__(instance, "__pydantic_private__", None)
+        instance = _new(self.model)
+        _SET_DICT(instance, values)
+        _SET_FIELDS_SET(instance, set(self._all_fields))
+        _SET_EXTRA(instance, None)
+        _SET_PRIVATE(instance, None)
         return instance
 
 
