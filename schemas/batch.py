@@ -31,12 +31,12 @@ def element_encoding(encoding: str) -> str | None:
     return f"{MEDIA_TYPE}{sep}{schema}"
 
 
+BATCH_FIRST_BYTES = frozenset([*range(0x90, 0xA0), 0xDC, 0xDD])
+"""A message is a msgpack map; a batch is a msgpack array: its first byte is one of these."""
+
+
 def is_batch(payload: bytes) -> bool:
-    """A message is a msgpack map; a batch is a msgpack array (one byte tells them apart)."""
-    if not payload:
-        return False
-    first = payload[0]
-    return 0x90 <= first <= 0x9F or first in (0xDC, 0xDD)
+    return bool(payload) and payload[0] in BATCH_FIRST_BYTES
 
 
 def pack_batch(payloads: list[bytes]) -> bytes:

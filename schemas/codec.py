@@ -7,6 +7,7 @@ and turns every failure into one specific `PayloadError` subclass.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, TypeVar
 
 import numpy as np
@@ -22,6 +23,10 @@ M = TypeVar("M", bound=Message)
 
 SCHEMA_FIELD = "_schema"
 VERSION_FIELD = "_v"
+
+pack_fields = functools.partial(ormsgpack.packb, option=ormsgpack.OPT_SERIALIZE_NUMPY)
+"""The bytes of a wire map (the fields plus SCHEMA_FIELD and VERSION_FIELD). A C partial,
+so the 1 kHz senders that fill the map themselves pay no Python call for it."""
 
 
 def _plain(value: Any) -> Any:
@@ -50,7 +55,7 @@ def to_dict(message: Message) -> dict[str, Any]:
 
 
 def encode(message: Message) -> bytes:
-    return ormsgpack.packb(to_dict(message), option=ormsgpack.OPT_SERIALIZE_NUMPY)
+    return pack_fields(to_dict(message))
 
 
 def encode_fields(cls: type[Message], fields: dict[str, Any]) -> bytes:
@@ -60,7 +65,7 @@ def encode_fields(cls: type[Message], fields: dict[str, Any]) -> bytes:
     """
     fields[SCHEMA_FIELD] = cls.SCHEMA
     fields[VERSION_FIELD] = cls.VERSION
-    return ormsgpack.packb(fields, option=ormsgpack.OPT_SERIALIZE_NUMPY)
+    return pack_fields(fields)
 
 
 def peek_schema(payload: bytes | bytearray | memoryview) -> tuple[str, str]:

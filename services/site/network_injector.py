@@ -81,7 +81,10 @@ class NetworkInjector:
         self._lock = threading.Lock()
         self._rules: list[LatencyRule] = []
         self._match_cache: dict[tuple[str, str], LatencyRule | None] = {}
-        self._tables: dict[str, dict[str, object]] = {"in": {}, "out": {}}
+        self.routes: dict[str, dict[str, object]] = {"in": {}, "out": {}}
+        """Per direction, key -> None when the key passes unchanged, or its stream; a key not
+        yet seen is absent. The 1 kHz paths read it without a lock or a call (`unmodelled`
+        inlined: `routes[direction].get(key, False) is None`); a rule change replaces it."""
         self._streams: dict[tuple[str, str], _Stream] = {}
         self._scheduler = scheduler
         self._own_scheduler = scheduler is None
@@ -111,7 +114,7 @@ class NetworkInjector:
                     stream.model = self._model(rule, direction, key, stream.model)  # type: ignore[arg-type]
                     idle = stream.model.identity and stream.pending == 0
                 tables[direction][key] = None if idle else stream
-            self._tables = tables
+            self.routes = tables
 
     def rule_for(self, key: str, direction: Direction) -> LatencyRule | None:
         """The first rule of `direction` whose key expression matches `key`, if any."""
@@ -149,7 +152,7 @@ class NetworkInjector:
 
     def _resolve(self, key: str, direction: Direction) -> _Stream | None:
         with self._lock:
-            table = self._tables[direction]
+            table = self.routes[direction]
             found = table.get(key, _UNRESOLVED)
             if found is not _UNRESOLVED:
                 return found  # type: ignore[return-value]
@@ -171,7 +174,7 @@ class NetworkInjector:
     def unmodelled(self, key: str, direction: Direction) -> bool:
         """True when `key` is known to pass unchanged (no rule, or an identity rule that has
         drained): the caller may deliver at once without building a callback for `route`."""
-        return self._tables[direction].get(key, _UNRESOLVED) is None
+        return self.routes[direction].get(key, _UNRESOLVED) is None
 
     def route(
         self, key: str, direction: Direction, deliver: Callable[[], None], now_ns: int
@@ -201,7 +204,7 @@ class NetworkInjector:
 
     def _stream(self, key: str, direction: Direction) -> _Stream | None:
         """The key's modelled stream, or None when it passes unchanged."""
-        found = self._tables[direction].get(key, _UNRESOLVED)
+        found = self.routes[direction].get(key, _UNRESOLVED)
         if found is _UNRESOLVED:
             return self._resolve(key, direction)
         return found  # type: ignore[return-value]
@@ -213,7 +216,7 @@ class NetworkInjector:
         with stream.lock:
             if stream.model.identity and stream.pending == 0:
                 # An identity rule whose backlog has drained: back to the fast path.
-                self._tables[stream.direction][stream.key] = None
+                self.routes[stream.direction][stream.key] = None
                 inline = True
             else:
                 release = stream.model.decide(now_ns)

@@ -20,7 +20,17 @@ class SeqVerdict(Enum):
 
     @property
     def accepted(self) -> bool:
-        return self in (SeqVerdict.IN_ORDER, SeqVerdict.NEW_EPOCH, SeqVerdict.GAP)
+        return self in _ACCEPTED
+
+
+_ACCEPTED = frozenset([SeqVerdict.IN_ORDER, SeqVerdict.NEW_EPOCH, SeqVerdict.GAP])
+# Module-level names for the verdicts: a member looked up on the Enum class goes through its
+# metaclass, ~10x a global's cost, and `check` runs for every sample of every stream.
+IN_ORDER = SeqVerdict.IN_ORDER
+NEW_EPOCH = SeqVerdict.NEW_EPOCH
+GAP = SeqVerdict.GAP
+DUPLICATE = SeqVerdict.DUPLICATE
+REORDERED = SeqVerdict.REORDERED
 
 
 class SequenceTracker:
@@ -41,21 +51,21 @@ class SequenceTracker:
     def check(self, epoch: int, seq: int) -> SeqVerdict:
         self.received += 1
         last = self._last.get(epoch)
+        if last is not None and seq == last + 1:  # the common case first
+            self._last[epoch] = seq
+            return IN_ORDER
         if last is None:
             self.new_epochs += 1
             self._last[epoch] = seq
             if len(self._last) > self._max_epochs:
                 self._last.popitem(last=False)
-            return SeqVerdict.NEW_EPOCH
-        if seq == last + 1:
-            self._last[epoch] = seq
-            return SeqVerdict.IN_ORDER
+            return NEW_EPOCH
         if seq > last:
             self.lost += seq - last - 1
             self._last[epoch] = seq
-            return SeqVerdict.GAP
+            return GAP
         if seq == last:
             self.duplicates += 1
-            return SeqVerdict.DUPLICATE
+            return DUPLICATE
         self.reordered += 1
-        return SeqVerdict.REORDERED
+        return REORDERED
