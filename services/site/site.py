@@ -39,13 +39,20 @@ from schemas import (
     encoding_for,
     expected_schema,
 )
-from schemas.batch import batch_encoding, is_batch, pack_batch, payloads_in, unpack_batch
-from schemas.codec import encode_fields
+from schemas.batch import (
+    BATCH_FIRST_BYTES,
+    batch_encoding,
+    pack_batch,
+    payloads_in,
+    unpack_batch,
+)
+from schemas.codec import SCHEMA_FIELD, VERSION_FIELD, pack_fields
+from schemas.fast_decoder import fast_decoder
 from services import __version__
 from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
 from services.site.qos import StreamKind, publisher_qos, stream_kind
-from services.site.sequence_tracker import SequenceTracker, SeqVerdict
+from services.site.sequence_tracker import IN_ORDER, SequenceTracker, SeqVerdict
 from services.site.sim_time_hold import SimTimeHold
 from services.site.zenoh_config import TransportOptions, open_session
 
@@ -85,12 +92,6 @@ class StreamCounters:
         # what a lockstep clock may rely on (the tracker moves before the message lands).
         self.delivered: dict[int, int] = {}
 
-    def on_valid(self, recv_ns: int) -> None:
-        if self.last_recv_ns:
-            self.gap_ns_max = max(self.gap_ns_max, recv_ns - self.last_recv_ns)
-        self.last_recv_ns = recv_ns
-        self.window_received += 1
-
     def snapshot(self, window_s: float) -> StreamStatistics:
         seq = self.sequence
         stats = StreamStatistics(
@@ -119,6 +120,9 @@ class Publisher(Generic[M]):
         self.kind = kind
         self.seq = 0
         self._stream = issubclass(cls, StreamMessage)
+        self._build = VALIDATE_SEND or cls.HAS_BULK
+        """`send` builds the model: to validate on sending, or to lay out bulk arrays."""
+        self._schema_name, self._schema_version = cls.SCHEMA, cls.VERSION
         self._encoding = zenoh.Encoding(encoding_for(cls))
         qos = publisher_qos(kind)
         if site.clock.name == "lockstep":
@@ -146,19 +150,35 @@ class Publisher(Generic[M]):
         Receivers validate every payload; set PLEURA_VALIDATE_SEND=1 (the tests do) to
         validate on the sending side too and catch a sender's bug where it happens.
         """
-        if VALIDATE_SEND or self.cls.HAS_BULK:
+        if self._build:
             self.publish(**fields)
             return
-        self._stamp(fields)
-        self.put_bytes(encode_fields(self.cls, fields))
-
-    def _stamp(self, fields: dict[str, Any]) -> None:
+        # What `_stamp` and `encode_fields` do, inline: cold, between two 1 kHz samples, each
+        # Python call costs 1–3 µs, a large part of what the transport adds to Zenoh.
+        site = self.site
         if self._stream:
             self.seq += 1
-            fields["epoch"] = self.site.epoch
+            fields["epoch"] = site.epoch
             fields["seq"] = self.seq
-            site = self.site
             # On a lockstep clock every time a site reports is simulated (RTTs included).
+            fields["send_time_ns"] = (
+                time.monotonic_ns() if site.sim_hold is None else site.clock.now_ns()
+            )
+        fields[SCHEMA_FIELD] = self._schema_name
+        fields[VERSION_FIELD] = self._schema_version
+        payload = pack_fields(fields)
+        if self._held is None and site.injector.routes["out"].get(self.key, False) is None:
+            self._publisher.put(payload)  # unmodelled: the common case
+        else:
+            self.put_bytes(payload)
+
+    def _stamp(self, fields: dict[str, Any]) -> None:
+        """`publish`'s stamp (`send` has it inline)."""
+        if self._stream:
+            self.seq += 1
+            site = self.site
+            fields["epoch"] = site.epoch
+            fields["seq"] = self.seq
             fields["send_time_ns"] = (
                 time.monotonic_ns() if site.sim_hold is None else site.clock.now_ns()
             )
@@ -223,6 +243,7 @@ class Subscription(Generic[M]):
         # Lockstep waits for a sample to be delivered before it lets the loop run, so there
         # the loop cannot be the one to decode it: deferral is for real time only.
         self.deferred = deferred and site.clock.name != "lockstep"
+        self._realtime = site.clock.name != "lockstep"
         self.counters: dict[str, StreamCounters] = {}
         self._queue: deque[Received[M]] = deque(maxlen=maxlen)
         self._arrived: deque[tuple[str, int, bytes]] = deque(maxlen=maxlen)
@@ -231,17 +252,31 @@ class Subscription(Generic[M]):
         self.handler_errors = 0
         self.closed = False
         self._fixed_key = key if not any(c in key for c in "*$") else None
+        self._fixed_counters: StreamCounters | None = None
         if self._fixed_key is not None:
-            self._counters(key)  # known as subscribed before its first sample (lockstep waits)
+            # known as subscribed before its first sample (lockstep waits)
+            self._fixed_counters = self._counters(key)
+        self._fast = fast_decoder(cls) if cls is not None and not cls.HAS_BULK else None
+        self._stream = cls is not None and issubclass(cls, StreamMessage)
+        self._schema = (cls.SCHEMA, cls.VERSION) if cls is not None else ("", "")
         self._subscriber = site.session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         arrival = time.monotonic_ns()
         key = self._fixed_key or str(sample.key_expr)
         payload = sample.payload.to_bytes()
-        if not is_batch(payload):
+        if payload and payload[0] in BATCH_FIRST_BYTES:
+            self._take_batch(key, arrival, payload)
+        elif (
+            self._realtime
+            and not self.deferred
+            and self.site.injector.routes["in"].get(key, False) is None  # unmodelled
+        ):
+            self._accept(key, arrival, payload)  # the common case, straight on
+        else:
             self._take(key, arrival, payload)
-            return
+
+    def _take_batch(self, key: str, arrival: int, payload: bytes) -> None:
         try:
             payloads = unpack_batch(payload)
         except PayloadError as exc:
@@ -251,13 +286,15 @@ class Subscription(Generic[M]):
             self._take(key, arrival, element)
 
     def _take(self, key: str, arrival: int, payload: bytes) -> None:
-        take = self._note if self.deferred else self._accept
-        injector = self.site.injector
-        if self.site.sim_hold is not None or injector.unmodelled(key, "in"):
-            # (on the lockstep clock the network model acts in simulated time: `_accept`)
-            take(key, arrival, payload)
-        else:  # delayed or dropped by the network model: received when it releases it
-            injector.route(key, "in", lambda: take(key, time.monotonic_ns(), payload), arrival)
+        site = self.site
+        if site.sim_hold is None and not site.injector.unmodelled(key, "in"):
+            # delayed or dropped by the network model: received when it releases it
+            take = self._note if self.deferred else self._accept
+            site.injector.route(key, "in", lambda: take(key, time.monotonic_ns(), payload), arrival)
+        elif self.deferred:
+            self._note(key, arrival, payload)
+        else:  # (on the lockstep clock the network model acts in simulated time: `_accept`)
+            self._accept(key, arrival, payload)
 
     def _counters(self, key: str) -> StreamCounters:
         counters = self.counters.get(key)
@@ -281,40 +318,65 @@ class Subscription(Generic[M]):
             self._accept(key, recv_ns, payload)
 
     def _accept(self, key: str, recv_ns: int, payload: bytes) -> None:
+        """Decode, check the sequence, count and hand on one sample.
+
+        This runs for every sample of every 1 kHz stream, with caches gone cold since the
+        last one, where each Python call costs 1–3 µs: so it calls as little as it can
+        (the fast decoder, the sequence check, the handler) and does the rest inline."""
         if self.closed:
             return
-        counters = self._counters(key)
-        try:
-            message = decode(payload, self.cls or expected_schema(key))
-        except PayloadError as exc:
-            self._invalid(key, exc)
-            return
-        verdict = SeqVerdict.IN_ORDER
-        stream = isinstance(message, StreamMessage)
+        counters = self._fixed_counters or self._counters(key)
+        fast = self._fast
+        message = fast.decode(payload, self._schema) if fast is not None else None
+        if message is None:  # refused by the fast path: decided (and explained) in full
+            try:
+                message = decode(payload, self.cls or expected_schema(key))
+            except PayloadError as exc:
+                self._invalid(key, exc)
+                return
+        verdict = IN_ORDER
+        # (isinstance on a pydantic class is a Python-level ABC check: done once, if it can)
+        stream = self._stream if self.cls is not None else isinstance(message, StreamMessage)
         if stream:
             verdict = counters.sequence.check(message.epoch, message.seq)
-            if not verdict.accepted:
+            if verdict is not IN_ORDER and not verdict.accepted:
                 return
-        counters.on_valid(recv_ns)
+        last = counters.last_recv_ns
+        if last and recv_ns - last > counters.gap_ns_max:
+            counters.gap_ns_max = recv_ns - last
+        counters.last_recv_ns = recv_ns
+        counters.window_received += 1
         received = Received(message, key, recv_ns, verdict)  # type: ignore[arg-type]
         hold = self.site.sim_hold
-        sim_time = getattr(message, "sim_time_ns", None) if hold is not None else None
-        if sim_time is not None and message.SIM_TIMED:
-            # Lockstep: handled at its simulated due time, by the clock, on the loop thread.
-            assert hold is not None
-            due = self.site.injector.sim_release(key, "in", sim_time)
-            if due is None:
-                hold.dropped += 1
-            else:
-                due += hold.lag_ns(message.epoch)  # type: ignore[attr-defined]
-                received.recv_ns = due  # received, in simulated time, when it is due
-                hold.hold(due, sim_time, key, message.seq,  # type: ignore[attr-defined]
-                          lambda: self._hand_on(received))  # fmt: skip
+        if hold is not None and message.SIM_TIMED:
+            self._hold_until_due(received, hold)
+        elif self.handler is not None:  # `_hand_on`, inline
+            self._latest = received
+            try:
+                self.handler(received)
+            except Exception:  # a handler bug must not kill the delivery thread
+                self._handler_failed(received)
         else:
             self._hand_on(received)
         if stream:  # after the hold took it: a lockstep clock waiting on this may go on
             delivered = counters.delivered
             delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
+
+    def _hold_until_due(self, received: Received[M], hold: SimTimeHold) -> None:
+        """Lockstep: handled at its simulated due time, by the clock, on the loop thread."""
+        message: Any = received.message
+        key = received.key
+        sim_time = getattr(message, "sim_time_ns", None)
+        if sim_time is None:
+            self._hand_on(received)
+            return
+        due = self.site.injector.sim_release(key, "in", sim_time)
+        if due is None:
+            hold.dropped += 1
+            return
+        due += hold.lag_ns(message.epoch)
+        received.recv_ns = due  # received, in simulated time, when it is due
+        hold.hold(due, sim_time, key, message.seq, lambda: self._hand_on(received))
 
     def _invalid(self, key: str, exc: PayloadError) -> None:
         counters = self._counters(key)
@@ -329,13 +391,16 @@ class Subscription(Generic[M]):
             try:
                 self.handler(received)
             except Exception:  # a handler bug must not kill the delivery thread
-                self.handler_errors += 1
-                if self.handler_errors <= 3 or self.handler_errors % 1000 == 0:
-                    log.exception("handler for %s failed (#%d)", received.key, self.handler_errors)
+                self._handler_failed(received)
         else:
             if len(self._queue) == self._queue.maxlen:
                 self.overflowed += 1
             self._queue.append(received)
+
+    def _handler_failed(self, received: Received[M]) -> None:
+        self.handler_errors += 1
+        if self.handler_errors <= 3 or self.handler_errors % 1000 == 0:
+            log.exception("handler for %s failed (#%d)", received.key, self.handler_errors)
 
     def drain(self) -> list[Received[M]]:
         """Every queued message since the last drain, oldest first."""
