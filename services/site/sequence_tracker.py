@@ -37,7 +37,10 @@ class SequenceTracker:
     """Tracks the last sequence number of each sender epoch seen on one key."""
 
     def __init__(self, max_epochs: int = 16) -> None:
-        self._last: OrderedDict[int, int] = OrderedDict()
+        self.last_by_epoch: OrderedDict[int, int] = OrderedDict()
+        """Last accepted sequence number per sender epoch. Read-only outside this class,
+        except for the in-order case that `Subscription._accept` handles inline (as `check`
+        would: store seq, count it received)."""
         self._max_epochs = max_epochs
         self.received = 0
         self.lost = 0
@@ -46,23 +49,23 @@ class SequenceTracker:
         self.new_epochs = 0
 
     def last_seq(self, epoch: int) -> int:
-        return self._last.get(epoch, 0)
+        return self.last_by_epoch.get(epoch, 0)
 
     def check(self, epoch: int, seq: int) -> SeqVerdict:
         self.received += 1
-        last = self._last.get(epoch)
+        last = self.last_by_epoch.get(epoch)
         if last is not None and seq == last + 1:  # the common case first
-            self._last[epoch] = seq
+            self.last_by_epoch[epoch] = seq
             return IN_ORDER
         if last is None:
             self.new_epochs += 1
-            self._last[epoch] = seq
-            if len(self._last) > self._max_epochs:
-                self._last.popitem(last=False)
+            self.last_by_epoch[epoch] = seq
+            if len(self.last_by_epoch) > self._max_epochs:
+                self.last_by_epoch.popitem(last=False)
             return NEW_EPOCH
         if seq > last:
             self.lost += seq - last - 1
-            self._last[epoch] = seq
+            self.last_by_epoch[epoch] = seq
             return GAP
         if seq == last:
             self.duplicates += 1

@@ -19,9 +19,9 @@ import threading
 import time
 from collections import Counter, deque
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+import msgspec
 import zenoh
 
 from schemas import (
@@ -68,9 +68,11 @@ def new_epoch() -> int:
     return random.SystemRandom().getrandbits(63)
 
 
-@dataclass(slots=True)
-class Received(Generic[M]):
-    """A validated message with where and when it arrived (after the network model)."""
+class Received(msgspec.Struct, Generic[M]):
+    """A validated message with where and when it arrived (after the network model).
+
+    A msgspec Struct rather than a dataclass: one is built per sample, and a Struct's
+    constructor is C, where a dataclass's `__init__` is a Python call (~2 µs cold at 1 kHz)."""
 
     message: M
     key: str
@@ -338,9 +340,16 @@ class Subscription(Generic[M]):
         # (isinstance on a pydantic class is a Python-level ABC check: done once, if it can)
         stream = self._stream if self.cls is not None else isinstance(message, StreamMessage)
         if stream:
-            verdict = counters.sequence.check(message.epoch, message.seq)
-            if verdict is not IN_ORDER and not verdict.accepted:
-                return
+            epoch, seq = message.epoch, message.seq
+            sequence = counters.sequence
+            last = sequence.last_by_epoch.get(epoch)
+            if last is not None and seq == last + 1:  # `SequenceTracker.check`'s common case
+                sequence.last_by_epoch[epoch] = seq
+                sequence.received += 1
+            else:
+                verdict = sequence.check(epoch, seq)
+                if not verdict.accepted:
+                    return
         last = counters.last_recv_ns
         if last and recv_ns - last > counters.gap_ns_max:
             counters.gap_ns_max = recv_ns - last
@@ -360,7 +369,8 @@ class Subscription(Generic[M]):
             self._hand_on(received)
         if stream:  # after the hold took it: a lockstep clock waiting on this may go on
             delivered = counters.delivered
-            delivered[message.epoch] = max(delivered.get(message.epoch, 0), message.seq)
+            if seq > delivered.get(epoch, 0):
+                delivered[epoch] = seq
 
     def _hold_until_due(self, received: Received[M], hold: SimTimeHold) -> None:
         """Lockstep: handled at its simulated due time, by the clock, on the loop thread."""
