@@ -112,7 +112,7 @@ def decode(payload: bytes | bytearray | memoryview, expected: type[M] | None = N
     if expected is not None and not expected.HAS_BULK:
         fast = fast_decoder(expected)
         if fast is not None:
-            message = fast.decode(payload, (expected.SCHEMA, expected.VERSION))
+            message = fast.decode(payload)
             if message is not None:
                 return message
     fields = _unpack(payload)

@@ -97,9 +97,14 @@ class FastDecoder:
 
     @classmethod
     def compile(cls, model: type[BaseModel]) -> FastDecoder | None:
+        schema, version = getattr(model, "SCHEMA", None), getattr(model, "VERSION", None)
+        if not isinstance(schema, str) or not isinstance(version, str):
+            return None
+        # The payload's schema tag, checked by msgspec in C: any other name or version (an
+        # older minor one included) is the slow path's to accept or explain.
         fields: list[tuple[Any, ...]] = [
-            ("schema_", str, msgspec.field(name="_schema")),
-            ("version_", str, msgspec.field(name="_v")),
+            ("schema_", Literal[schema], msgspec.field(name="_schema")),
+            ("version_", Literal[version], msgspec.field(name="_v")),
         ]
         if model.__pydantic_post_init__ is not None or model.__private_attributes__:
             return None  # an instance built here would skip them
@@ -127,13 +132,12 @@ class FastDecoder:
         )
         return cls(model, struct, names)
 
-    def decode(self, payload: bytes, accept: tuple[str, str]) -> BaseModel | None:
-        """The validated model, or None when the slow path must decide."""
+    def decode(self, payload: bytes) -> BaseModel | None:
+        """The validated model, or None when the slow path must decide (a schema tag other
+        than the model's own, exactly, included)."""
         try:
             struct = self._decoder.decode(payload)
         except (msgspec.ValidationError, msgspec.DecodeError):
-            return None
-        if (struct.schema_, struct.version_) != accept:
             return None
         values = _asdict(struct)
         del values["schema_"], values["version_"]

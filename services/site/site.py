@@ -260,7 +260,6 @@ class Subscription(Generic[M]):
             self._fixed_counters = self._counters(key)
         self._fast = fast_decoder(cls) if cls is not None and not cls.HAS_BULK else None
         self._stream = cls is not None and issubclass(cls, StreamMessage)
-        self._schema = (cls.SCHEMA, cls.VERSION) if cls is not None else ("", "")
         self._subscriber = site.session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -329,7 +328,7 @@ class Subscription(Generic[M]):
             return
         counters = self._fixed_counters or self._counters(key)
         fast = self._fast
-        message = fast.decode(payload, self._schema) if fast is not None else None
+        message = fast.decode(payload) if fast is not None else None
         if message is None:  # refused by the fast path: decided (and explained) in full
             try:
                 message = decode(payload, self.cls or expected_schema(key))

@@ -41,7 +41,7 @@ def test_the_hot_messages_have_a_fast_path() -> None:
 @pytest.mark.parametrize("message", FLAT, ids=lambda m: m.SCHEMA)
 def test_fast_path_accepts_the_valid_example(message: s.Message) -> None:
     payload = s.encode(message)
-    fast = fast_decoder(type(message)).decode(payload, (message.SCHEMA, message.VERSION))
+    fast = fast_decoder(type(message)).decode(payload)
     assert fast is not None
     assert fast == type(message).model_validate(ormsgpack.unpackb(payload))
 
@@ -62,7 +62,7 @@ def test_fast_and_pydantic_paths_agree(index: int, changes, drop: int) -> None:
     if drop >= 0:
         fields.pop(names[drop % len(names)], None)
     payload = ormsgpack.packb(fields)
-    fast = fast_decoder(cls).decode(payload, (cls.SCHEMA, cls.VERSION))
+    fast = fast_decoder(cls).decode(payload)
     plain = {k: v for k, v in fields.items() if not k.startswith("_")}
     try:
         slow = cls.model_validate(plain)
@@ -86,6 +86,23 @@ def test_non_finite_values_take_the_slow_path_and_get_their_error() -> None:
     fields = to_dict(examples()["pleura.FollowerState"])
     fields["tcp_position"] = [0.0, math.inf, 0.0]
     payload = ormsgpack.packb(fields)
-    assert fast_decoder(s.FollowerState).decode(payload, ("pleura.FollowerState", "1.0")) is None
+    assert fast_decoder(s.FollowerState).decode(payload) is None
     with pytest.raises(s.NonFinite):
+        s.decode(payload, s.FollowerState)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "error"),
+    [
+        ("_schema", "pleura.VFStatus", s.UnexpectedSchema),
+        ("_schema", "pleura.NoSuchThing", s.UnknownSchema),
+        ("_v", "2.0", s.NewerMajorVersion),
+    ],
+)
+def test_a_foreign_schema_tag_takes_the_slow_path_and_gets_its_error(field, value, error) -> None:
+    fields = to_dict(examples()["pleura.FollowerState"])
+    fields[field] = value
+    payload = ormsgpack.packb(fields)
+    assert fast_decoder(s.FollowerState).decode(payload) is None
+    with pytest.raises(error):
         s.decode(payload, s.FollowerState)
