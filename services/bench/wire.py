@@ -84,14 +84,18 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None
         # The application's part (the robot state) is the same every time; the echo of the
         # command is what changes. Only the transport's work is timed beside raw Zenoh.
         template = _state_fields(LeaderCommand(epoch=1, seq=1, send_time_ns=1, **_command_fields()))
+        for echoed in ("echo_epoch", "echo_seq", "echo_send_time_ns"):
+            del template[echoed]
 
         def on_cmd(received: Received[LeaderCommand]) -> None:
             cmd = received.message
-            fields = dict(template)
-            fields["echo_epoch"] = cmd.epoch
-            fields["echo_seq"] = cmd.seq
-            fields["echo_send_time_ns"] = cmd.send_time_ns
-            state_pub.send(**fields)
+            # One keyword dict, as the follower's own `send(...)` call builds.
+            state_pub.send(
+                **template,
+                echo_epoch=cmd.epoch,
+                echo_seq=cmd.seq,
+                echo_send_time_ns=cmd.send_time_ns,
+            )
             pleura_span.append(time.monotonic_ns() - received.recv_ns)
 
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)

@@ -359,6 +359,9 @@ class Subscription(Generic[M]):
         if hold is not None and message.SIM_TIMED:
             self._hold_until_due(received, hold)
         elif self.handler is not None:  # `_hand_on`, inline
+            # The sample it replaces is freed when this returns, after the handler (whose
+            # reply is what a round trip waits on), not before: its objects are cold.
+            replaced = self._latest  # noqa: F841
             self._latest = received
             try:
                 self.handler(received)
