@@ -341,17 +341,18 @@ class Subscription(Generic[M]):
         if stream:
             epoch, seq = message.epoch, message.seq
             sequence = counters.sequence
-            last = sequence.last_by_epoch.get(epoch)
-            if last is not None and seq == last + 1:  # `SequenceTracker.check`'s common case
+            last_seq = sequence.last_by_epoch.get(epoch)
+            # `SequenceTracker.check`'s common case, inline:
+            if last_seq is not None and seq == last_seq + 1:
                 sequence.last_by_epoch[epoch] = seq
                 sequence.received += 1
             else:
                 verdict = sequence.check(epoch, seq)
                 if not verdict.accepted:
                     return
-        last = counters.last_recv_ns
-        if last and recv_ns - last > counters.gap_ns_max:
-            counters.gap_ns_max = recv_ns - last
+        previous_recv = counters.last_recv_ns
+        if previous_recv and recv_ns - previous_recv > counters.gap_ns_max:
+            counters.gap_ns_max = recv_ns - previous_recv
         counters.last_recv_ns = recv_ns
         counters.window_received += 1
         received = Received(message, key, recv_ns, verdict)  # type: ignore[arg-type]
