@@ -44,6 +44,17 @@ class LoopStatistics:
         return d
 
 
+def freeze_heap() -> None:
+    """Collect, then move everything allocated so far out of the cyclic collector's reach.
+
+    What a site has allocated by the time it runs (modules, pydantic, numpy, Zenoh) lives as
+    long as the process. A full collection that scans it all holds the GIL for 5–25 ms here:
+    missed cycles for a loop, late releases for the delay line. Once frozen, a collection
+    scans only what came after. Only the first call in a process pays for a full scan."""
+    gc.collect()
+    gc.freeze()
+
+
 def make_thread_realtime(priority: int) -> bool:
     """Run the calling thread under SCHED_FIFO at `priority` (Linux, needs CAP_SYS_NICE).
 
@@ -113,11 +124,7 @@ class FixedRateLoop:
             # default) before the loop thread can run: five missed cycles at 1 kHz.
             sys.setswitchinterval(self.switch_interval_s)
         if self.freeze_gc:
-            # Everything allocated during start-up is long-lived: move it out of the
-            # collector's reach, so a full collection never scans it mid-loop (those scans
-            # took 5–10 ms, several missed cycles, in a site with pydantic, numpy and zenoh).
-            gc.collect()
-            gc.freeze()
+            freeze_heap()  # what start-up allocated is never scanned mid-loop
         clock = self.clock
         period = self.period_ns
         t0 = clock.now_ns() + period if start_ns is None else start_ns

@@ -52,6 +52,7 @@ from services import __version__
 from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
 from services.site.qos import StreamKind, publisher_qos, stream_kind
+from services.site.rate_loop import freeze_heap, make_thread_realtime
 from services.site.sequence_tracker import IN_ORDER, SequenceTracker, SeqVerdict
 from services.site.sim_time_hold import SimTimeHold
 from services.site.zenoh_config import TransportOptions, open_session
@@ -481,11 +482,17 @@ class Site:
         parameters: dict[str, Any] | None = None,
         stats_period_s: float = 1.0,
         rt_priority: int | None = None,
+        freeze_gc: bool = True,
     ) -> None:
         """`rt_priority`: run the site's threads under SCHED_FIFO at this priority, where the
         system allows it. Set before the session opens, so Zenoh's own threads inherit it: a
         1 kHz site's network threads then wake as promptly as its loop (they block on their
-        sockets; nothing spins)."""
+        sockets; nothing spins).
+
+        `freeze_gc`: once open, freeze the heap (`rate_loop.freeze_heap`), as a fixed-rate
+        loop does when it starts: a site without a loop (a recorder, a receiver of delayed
+        samples) otherwise stalls 17–25 ms here in a full collection, and the delay line
+        releases that late."""
         self.name = name
         self.keys = SessionKeys(session)
         self.transport = transport or TransportOptions.for_site(name)
@@ -496,6 +503,7 @@ class Site:
         self.epoch = new_epoch()
         self.stats_period_s = stats_period_s
         self.rt_priority = rt_priority
+        self.freeze_gc = freeze_gc
         self.session: zenoh.Session = None  # type: ignore[assignment]
         self._counters: list[StreamCounters] = []
         self._counters_by_key: dict[str, list[StreamCounters]] = {}
@@ -512,8 +520,6 @@ class Site:
     # -- lifetime ---------------------------------------------------------------------
     def open(self) -> Site:
         if self.rt_priority:
-            from services.site.rate_loop import make_thread_realtime
-
             make_thread_realtime(self.rt_priority)
         self.session = open_session(self.transport)
         self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
@@ -532,6 +538,8 @@ class Site:
                 target=self._stats_loop, name=f"{self.name}-stats", daemon=True
             )
             self._stats_thread.start()
+        if self.freeze_gc:
+            freeze_heap()
         return self
 
     def close(self) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import time
 
 import ormsgpack
@@ -258,3 +259,16 @@ def test_lockstep_refuses_network_rules_on_sent_samples() -> None:
     with pytest.raises(ValueError, match="sent samples"):
         site.check_rules_for_clock([out])  # what `pleura net set` is checked against
     site.injector.close()
+
+
+def test_an_open_site_has_frozen_its_heap_unless_told_not_to(hub_and_peer) -> None:
+    """A site without a loop (a recorder, a receiver of delayed samples) must not stall in
+    a full collection of its start-up heap: opening it freezes what exists by then."""
+    hub, _peer = hub_and_peer
+    start_up = [[i] for i in range(5000)]  # long-lived, tracked objects allocated before open
+    before = gc.get_freeze_count()
+    with Site("follower", "t", hub, stats_period_s=0, freeze_gc=False):
+        assert gc.get_freeze_count() <= before  # (frozen objects still die by refcount)
+    with Site("follower", "t", hub, stats_period_s=0):
+        assert gc.get_freeze_count() >= before + len(start_up)
+    assert start_up[-1] == [4999]
