@@ -26,7 +26,7 @@ VERSION_FIELD = "_v"
 
 pack_fields = functools.partial(ormsgpack.packb, option=ormsgpack.OPT_SERIALIZE_NUMPY)
 """The bytes of a wire map (the fields plus SCHEMA_FIELD and VERSION_FIELD). A C partial,
-so the 1 kHz senders that fill the map themselves pay no Python call for it."""
+so the 1 kHz senders that fill the map themselves (`Publisher.send`) pay no Python call."""
 
 
 def _plain(value: Any) -> Any:
@@ -56,16 +56,6 @@ def to_dict(message: Message) -> dict[str, Any]:
 
 def encode(message: Message) -> bytes:
     return pack_fields(to_dict(message))
-
-
-def encode_fields(cls: type[Message], fields: dict[str, Any]) -> bytes:
-    """Encode a flat message straight from its fields, without building the model.
-
-    The 1 kHz publishers use this; receivers validate every payload anyway.
-    """
-    fields[SCHEMA_FIELD] = cls.SCHEMA
-    fields[VERSION_FIELD] = cls.VERSION
-    return pack_fields(fields)
 
 
 def peek_schema(payload: bytes | bytearray | memoryview) -> tuple[str, str]:

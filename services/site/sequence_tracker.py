@@ -25,7 +25,7 @@ class SeqVerdict(Enum):
 
 _ACCEPTED = frozenset([SeqVerdict.IN_ORDER, SeqVerdict.NEW_EPOCH, SeqVerdict.GAP])
 # Module-level names for the verdicts: a member looked up on the Enum class goes through its
-# metaclass, ~10x a global's cost, and `check` runs for every sample of every stream.
+# metaclass, ~10x a global's cost, and a site's receive path reads them for every sample.
 IN_ORDER = SeqVerdict.IN_ORDER
 NEW_EPOCH = SeqVerdict.NEW_EPOCH
 GAP = SeqVerdict.GAP
@@ -54,15 +54,15 @@ class SequenceTracker:
     def check(self, epoch: int, seq: int) -> SeqVerdict:
         self.received += 1
         last = self.last_by_epoch.get(epoch)
-        if last is not None and seq == last + 1:  # the common case first
-            self.last_by_epoch[epoch] = seq
-            return IN_ORDER
         if last is None:
             self.new_epochs += 1
             self.last_by_epoch[epoch] = seq
             if len(self.last_by_epoch) > self._max_epochs:
                 self.last_by_epoch.popitem(last=False)
             return NEW_EPOCH
+        if seq == last + 1:
+            self.last_by_epoch[epoch] = seq
+            return IN_ORDER
         if seq > last:
             self.lost += seq - last - 1
             self.last_by_epoch[epoch] = seq

@@ -156,8 +156,8 @@ class Publisher(Generic[M]):
         if self._build:
             self.publish(**fields)
             return
-        # What `_stamp` and `encode_fields` do, inline: cold, between two 1 kHz samples, each
-        # Python call costs 1–3 µs, a large part of what the transport adds to Zenoh.
+        # `_stamp`, the schema tag and the packing, inline: cold, between two 1 kHz samples,
+        # each Python call costs 1–3 µs, a large part of what the transport adds to Zenoh.
         site = self.site
         if self._stream:
             self.seq += 1
