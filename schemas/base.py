@@ -19,6 +19,10 @@ Wrench = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, 
 """Force (N) then torque (N·m)."""
 JointVector = list[FiniteFloat]
 
+SCHEMA_FIELD = "_schema"
+VERSION_FIELD = "_v"
+"""The payload keys of every message's schema name and version."""
+
 INT64_MAX = 2**63 - 1
 """Epochs and sequence numbers fit a signed 64-bit integer, which every msgpack reader has."""
 

@@ -15,18 +15,19 @@ import ormsgpack
 from pydantic import BaseModel, ValidationError
 
 from schemas import errors
-from schemas.base import Message, schema_class
+from schemas.base import SCHEMA_FIELD, VERSION_FIELD, Message, schema_class
 from schemas.bulk_array import to_wire
 from schemas.fast_decoder import fast_decoder
 
 M = TypeVar("M", bound=Message)
 
-SCHEMA_FIELD = "_schema"
-VERSION_FIELD = "_v"
-
 pack_fields = functools.partial(ormsgpack.packb, option=ormsgpack.OPT_SERIALIZE_NUMPY)
 """The bytes of a wire map (the fields plus SCHEMA_FIELD and VERSION_FIELD). A C partial,
 so the 1 kHz senders that fill the map themselves (`Publisher.send`) pay no Python call."""
+
+pack_plain_fields = ormsgpack.packb
+"""`pack_fields` for maps of plain Python values only (TypeError on a numpy value). Without
+the numpy option, ormsgpack packs a FollowerState in 6–8 µs, cold, where it takes 11–13."""
 
 
 def _plain(value: Any) -> Any:

@@ -2,7 +2,7 @@
 
 At 1 kHz, with cold caches between cycles, pydantic's validation of a FollowerState costs
 20–25 µs here, most of the transport's budget. For flat messages (numbers, bools, strings,
-literals, fixed vectors, number lists) this module derives a msgspec Struct with the same
+literals, fixed vectors, number lists) this module derives a msgspec TypedDict with the same
 fields and constraints from the model itself and decodes and validates in C. Finite floats
 become the bounds ±float max, which NaN and ±inf fail.
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 import types
 import typing
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, NotRequired, TypedDict
 
 import msgspec
 from annotated_types import Ge, Gt, Le, Lt
@@ -23,9 +23,9 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
+from schemas.base import SCHEMA_FIELD, VERSION_FIELD
+
 FLOAT_MAX = sys.float_info.max
-_asdict = msgspec.structs.asdict
-_new = object.__new__
 
 
 def _metadata(meta: list[Any]) -> dict[str, Any]:
@@ -80,73 +80,106 @@ def _translate(annotation: Any, meta: list[Any]) -> Any:
 # A model's instance state lives in BaseModel's four slots. Setting them through their
 # descriptors, bound once, builds an instance without a lookup along the model's MRO per
 # slot: cold, between two 1 kHz samples, those lookups cost more than msgspec's decoding.
-_SET_DICT = BaseModel.__dict__["__dict__"].__set__
-_SET_FIELDS_SET = BaseModel.__dict__["__pydantic_fields_set__"].__set__
-_SET_EXTRA = BaseModel.__dict__["__pydantic_extra__"].__set__
-_SET_PRIVATE = BaseModel.__dict__["__pydantic_private__"].__set__
+# (The site's receive path builds instances inline, with these: FastDecoder.decode's steps.)
+new_instance = object.__new__
+set_dict = BaseModel.__dict__["__dict__"].__set__
+set_fields_set = BaseModel.__dict__["__pydantic_fields_set__"].__set__
+set_extra = BaseModel.__dict__["__pydantic_extra__"].__set__
+set_private = BaseModel.__dict__["__pydantic_private__"].__set__
+
+FAST_REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
+"""What `FastDecoder.decode_values` raises for a payload the slow path must decide."""
+
+_UNSET: Any = None
+"""A required field's place in the fill template: the decoder has always put its value there."""
 
 
 class FastDecoder:
-    """Decodes one schema's payloads straight into its pydantic model, or returns None."""
+    """Decodes one schema's payloads straight into its pydantic model, or returns None.
 
-    def __init__(self, model: type[BaseModel], struct: type[msgspec.Struct], names: list[str]):
+    msgspec decodes the payload into a plain dict (a TypedDict: the dict the model's
+    `__dict__` becomes, with no intermediate object). A payload that carries every field, as
+    pleura's senders send them, needs nothing more; one that leaves defaulted fields out has
+    them filled in the model's field order."""
+
+    def __init__(
+        self,
+        model: type[BaseModel],
+        typed_dict: type,
+        template: dict[str, Any],
+        factories: dict[str, Any],
+    ):
         self.model = model
-        self.names = names
-        self._decoder = msgspec.msgpack.Decoder(struct)
-        self._all_fields = frozenset(names)
+        self.names = list(template)
+        self.decode_values = msgspec.msgpack.Decoder(typed_dict).decode
+        """The payload's validated fields and schema tag, as a dict (raises FAST_REFUSED)."""
+        self.count = len(template)
+        self.fields_set = set(template)
+        """Every instance built here has every field set, and pydantic only ever adds a
+        name to it (on assignment): one set serves them all, where a copy per sample would
+        cost about a microsecond, cold."""
+        self._template = template
+        self._factories = factories
 
     @classmethod
     def compile(cls, model: type[BaseModel]) -> FastDecoder | None:
         schema, version = getattr(model, "SCHEMA", None), getattr(model, "VERSION", None)
         if not isinstance(schema, str) or not isinstance(version, str):
             return None
-        # The payload's schema tag, checked by msgspec in C: any other name or version (an
-        # older minor one included) is the slow path's to accept or explain.
-        fields: list[tuple[Any, ...]] = [
-            ("schema_", Literal[schema], msgspec.field(name="_schema")),
-            ("version_", Literal[version], msgspec.field(name="_v")),
-        ]
         if model.__pydantic_post_init__ is not None or model.__private_attributes__:
             return None  # an instance built here would skip them
-        names = []
+        # The payload's schema tag, checked by msgspec in C: any other name or version (an
+        # older minor one included) is the slow path's to accept or explain.
+        keys: dict[str, Any] = {SCHEMA_FIELD: Literal[schema], VERSION_FIELD: Literal[version]}
+        template: dict[str, Any] = {}
+        factories: dict[str, Any] = {}
         for name, info in model.model_fields.items():
-            if info.alias not in (None, name):
+            if info.alias not in (None, name) or name in keys:
                 return None
             try:
                 kind = _translate(info.annotation, list(info.metadata))
             except TypeError:
                 return None
             if info.default_factory is not None:
-                fields.append((name, kind, msgspec.field(default_factory=info.default_factory)))
+                factories[name] = info.default_factory
+                keys[name] = NotRequired[kind]
+                template[name] = _UNSET
             elif info.default is PydanticUndefined:
-                fields.append((name, kind))
+                keys[name] = kind
+                template[name] = _UNSET
             else:
                 if isinstance(info.default, (list, dict, set)):
-                    return None
-                fields.append((name, kind, msgspec.field(default=info.default)))
-            names.append(name)
-        # kw_only keeps the model's field order (required and defaulted fields mixed), so a
-        # re-encoded message has the same bytes as the original.
-        struct = msgspec.defstruct(
-            f"Fast{model.__name__}", fields, kw_only=True, forbid_unknown_fields=False
-        )
-        return cls(model, struct, names)
+                    return None  # shared by every instance: the model copies it, this would not
+                keys[name] = NotRequired[kind]
+                template[name] = info.default
+        typed_dict = TypedDict(f"Fast{model.__name__}", keys)  # type: ignore[operator]
+        return cls(model, typed_dict, template, factories)
 
     def decode(self, payload: bytes) -> BaseModel | None:
         """The validated model, or None when the slow path must decide (a schema tag other
         than the model's own, exactly, included)."""
         try:
-            struct = self._decoder.decode(payload)
-        except (msgspec.ValidationError, msgspec.DecodeError):
+            values = self.decode_values(payload)
+        except FAST_REFUSED:
             return None
-        values = _asdict(struct)
-        del values["schema_"], values["version_"]
-        instance = _new(self.model)
-        _SET_DICT(instance, values)
-        _SET_FIELDS_SET(instance, set(self._all_fields))
-        _SET_EXTRA(instance, None)
-        _SET_PRIVATE(instance, None)
+        del values[SCHEMA_FIELD], values[VERSION_FIELD]
+        if len(values) != self.count:
+            values = self.filled(values)
+        instance = new_instance(self.model)
+        set_dict(instance, values)
+        set_fields_set(instance, self.fields_set)
+        set_extra(instance, None)
+        set_private(instance, None)
         return instance
+
+    def filled(self, values: dict[str, Any]) -> dict[str, Any]:
+        """`values` with the defaulted fields a payload left out, in the model's order."""
+        filled = self._template.copy()
+        for name, factory in self._factories.items():
+            if name not in values:
+                filled[name] = factory()
+        filled.update(values)
+        return filled
 
 
 _CACHE: dict[type[BaseModel], FastDecoder | None] = {}

@@ -33,7 +33,19 @@ RT_PRIORITY = SITE_RT_PRIORITY
 
 
 def _command_fields() -> dict[str, object]:
-    return {"position": (0.55, 0.01, 0.42), "orientation": IDENTITY, "engaged": True}
+    """Every field, as `pleura leader` sends them."""
+    return {
+        "position": (0.55, 0.01, 0.42),
+        "orientation": IDENTITY,
+        "engaged": True,
+        "buttons": 0,
+        "echo_epoch": 2**40,
+        "echo_seq": 1000,
+        "echo_send_time_ns": 10**12,
+        "echo_age_ns": 120_000,
+        "sim_time_ns": None,
+        "gripper": 0.0,
+    }
 
 
 def _state_fields(cmd: LeaderCommand) -> dict[str, object]:
@@ -42,6 +54,7 @@ def _state_fields(cmd: LeaderCommand) -> dict[str, object]:
         "echo_epoch": cmd.epoch,
         "echo_seq": cmd.seq,
         "echo_send_time_ns": cmd.send_time_ns,
+        "echo_age_ns": 0,
         "q": q,
         "dq": q,
         "tau": q,
@@ -54,6 +67,7 @@ def _state_fields(cmd: LeaderCommand) -> dict[str, object]:
         "constrained_orientation": cmd.orientation,
         "mode": "engaged",
         "link_quality": "excellent",
+        "sim_time_ns": None,
     }
 
 

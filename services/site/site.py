@@ -46,8 +46,16 @@ from schemas.batch import (
     payloads_in,
     unpack_batch,
 )
-from schemas.codec import SCHEMA_FIELD, VERSION_FIELD, pack_fields
-from schemas.fast_decoder import fast_decoder
+from schemas.codec import SCHEMA_FIELD, VERSION_FIELD, pack_fields, pack_plain_fields
+from schemas.fast_decoder import (
+    FAST_REFUSED,
+    fast_decoder,
+    new_instance,
+    set_dict,
+    set_extra,
+    set_fields_set,
+    set_private,
+)
 from services import __version__
 from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
@@ -125,6 +133,8 @@ class Publisher(Generic[M]):
         self._stream = issubclass(cls, StreamMessage)
         self._build = VALIDATE_SEND or cls.HAS_BULK
         """`send` builds the model: to validate on sending, or to lay out bulk arrays."""
+        self._pack = pack_plain_fields
+        """How `send` packs: plain values until a caller hands it a numpy value."""
         self._schema_name, self._schema_version = cls.SCHEMA, cls.VERSION
         self._encoding = zenoh.Encoding(encoding_for(cls))
         qos = publisher_qos(kind)
@@ -169,7 +179,11 @@ class Publisher(Generic[M]):
             )
         fields[SCHEMA_FIELD] = self._schema_name
         fields[VERSION_FIELD] = self._schema_version
-        payload = pack_fields(fields)
+        try:
+            payload = self._pack(fields)
+        except TypeError:  # a numpy value: this stream packs with numpy support from now on
+            self._pack = pack_fields
+            payload = pack_fields(fields)
         if self._held is None and site.injector.routes["out"].get(self.key, False) is None:
             self._publisher.put(payload)  # unmodelled: the common case
         else:
@@ -260,6 +274,9 @@ class Subscription(Generic[M]):
             # known as subscribed before its first sample (lockstep waits)
             self._fixed_counters = self._counters(key)
         self._fast = fast_decoder(cls) if cls is not None and not cls.HAS_BULK else None
+        self._straight = self._realtime and not self.deferred
+        """Samples go from the Zenoh callback straight to decoding (unless the network
+        model holds them): on the real-time clock, not deferred."""
         self._stream = cls is not None and issubclass(cls, StreamMessage)
         self._subscriber = site.session.declare_subscriber(key, self._on_sample)
 
@@ -269,14 +286,27 @@ class Subscription(Generic[M]):
         payload = sample.payload.to_bytes()
         if payload and payload[0] in BATCH_FIRST_BYTES:
             self._take_batch(key, arrival, payload)
-        elif (
-            self._realtime
-            and not self.deferred
-            and self.site.injector.routes["in"].get(key, False) is None  # unmodelled
-        ):
-            self._accept(key, arrival, payload)  # the common case, straight on
+        elif not self._straight or self.site.injector.routes["in"].get(key, False) is not None:
+            self._take(key, arrival, payload)  # delayed, deferred or lockstep
+        elif (fast := self._fast) is None or self.closed:
+            self._accept(key, arrival, payload)
         else:
-            self._take(key, arrival, payload)
+            # The common case: `_accept` with `FastDecoder.decode` inline. Cold, between two
+            # 1 kHz samples, each Python call costs 1-3 µs; this saves two of them.
+            try:
+                values = fast.decode_values(payload)
+            except FAST_REFUSED:
+                self._accept(key, arrival, payload)  # decided, and explained, in full
+                return
+            del values[SCHEMA_FIELD], values[VERSION_FIELD]
+            if len(values) != fast.count:
+                values = fast.filled(values)
+            message = new_instance(fast.model)
+            set_dict(message, values)
+            set_fields_set(message, fast.fields_set)
+            set_extra(message, None)
+            set_private(message, None)
+            self._deliver(key, arrival, message)
 
     def _take_batch(self, key: str, arrival: int, payload: bytes) -> None:
         try:
@@ -320,14 +350,9 @@ class Subscription(Generic[M]):
             self._accept(key, recv_ns, payload)
 
     def _accept(self, key: str, recv_ns: int, payload: bytes) -> None:
-        """Decode, check the sequence, count and hand on one sample.
-
-        This runs for every sample of every 1 kHz stream, with caches gone cold since the
-        last one, where each Python call costs 1–3 µs: so it calls as little as it can
-        (the fast decoder, the sequence check, the handler) and does the rest inline."""
+        """Decode (fast path first, pydantic for what it refuses), then `_deliver`."""
         if self.closed:
             return
-        counters = self._fixed_counters or self._counters(key)
         fast = self._fast
         message = fast.decode(payload) if fast is not None else None
         if message is None:  # refused by the fast path: decided (and explained) in full
@@ -336,6 +361,15 @@ class Subscription(Generic[M]):
             except PayloadError as exc:
                 self._invalid(key, exc)
                 return
+        self._deliver(key, recv_ns, message)
+
+    def _deliver(self, key: str, recv_ns: int, message: Any) -> None:
+        """Check the sequence, count and hand on one decoded message.
+
+        This runs for every sample of every 1 kHz stream, with caches gone cold since the
+        last one, where each Python call costs 1–3 µs: so it calls as little as it can
+        (the sequence check, the handler) and does the rest inline."""
+        counters = self._fixed_counters or self._counters(key)
         verdict = IN_ORDER
         # (isinstance on a pydantic class is a Python-level ABC check: done once, if it can)
         stream = self._stream if self.cls is not None else isinstance(message, StreamMessage)

@@ -5,12 +5,13 @@ from __future__ import annotations
 import gc
 import time
 
+import numpy as np
 import ormsgpack
 import zenoh
 from pleura_testing import wait_for
 
 import schemas as s
-from schemas.codec import to_dict
+from schemas.codec import pack_fields, pack_plain_fields, to_dict
 from services.site.site import Site
 
 POSE = {"position": (0.5, 0.0, 0.4), "orientation": (1.0, 0.0, 0.0, 0.0)}
@@ -272,3 +273,29 @@ def test_an_open_site_has_frozen_its_heap_unless_told_not_to(hub_and_peer) -> No
     with Site("follower", "t", hub, stats_period_s=0):
         assert gc.get_freeze_count() >= before + len(start_up)
     assert start_up[-1] == [4999]
+
+
+def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_peer) -> None:
+    """`send` without send-side validation (as sites run outside the tests) packs plain
+    values without numpy support, and switches a stream to it on its first numpy value."""
+    hub, peer = hub_and_peer
+    with (
+        Site("follower", "t", hub, stats_period_s=0) as f,
+        Site("leader", "t", peer, stats_period_s=0) as ld,
+    ):
+        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
+        assert _connected(f, ld)
+        pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+        pub._build = False
+        time.sleep(0.3)
+        pub.send(**POSE, engaged=True)
+        assert pub._pack is pack_plain_fields
+        pub.send(position=np.array([0.1, 0.2, 0.3]), orientation=POSE["orientation"])
+        assert pub._pack is pack_fields
+        pub.send(**POSE, buttons=np.int64(2))
+        assert wait_for(lambda: len(sub._queue) == 3)
+        got = [r.message for r in sub.drain()]
+        assert [m.seq for m in got] == [1, 2, 3]
+        assert got[0].engaged and got[0].position == POSE["position"]
+        assert got[1].position == (0.1, 0.2, 0.3) and got[1].engaged is False  # default filled
+        assert got[2].buttons == 2 and type(got[2].buttons) is int

@@ -106,3 +106,25 @@ def test_a_foreign_schema_tag_takes_the_slow_path_and_gets_its_error(field, valu
     assert fast_decoder(s.FollowerState).decode(payload) is None
     with pytest.raises(error):
         s.decode(payload, s.FollowerState)
+
+
+def test_left_out_defaults_are_filled_in_model_order_with_fresh_factory_values() -> None:
+    sent = {"epoch": 1, "seq": 2, "send_time_ns": 3, "_schema": s.VFStatus.SCHEMA}
+    sent["_v"] = s.VFStatus.VERSION
+    fast = fast_decoder(s.VFStatus)
+    first, second = (fast.decode(ormsgpack.packb(sent)) for _ in range(2))
+    assert first == s.VFStatus(epoch=1, seq=2, send_time_ns=3)
+    assert list(first.__dict__) == list(s.VFStatus.model_fields)
+    assert first.active_ribs == [] and first.active_ribs is not second.active_ribs
+
+
+def test_a_complete_payload_keeps_its_field_order_and_re_encodes_to_the_same_bytes() -> None:
+    message = examples()["pleura.FollowerState"]
+    payload = s.encode(message)
+    fields = ormsgpack.unpackb(payload)
+    tags = {"_schema": fields.pop("_schema"), "_v": fields.pop("_v")}
+    reordered = ormsgpack.packb(dict(reversed(list(fields.items()))) | tags)
+    for p in (payload, reordered):
+        decoded = fast_decoder(s.FollowerState).decode(p)
+        assert decoded == message
+        assert s.encode(decoded) == p
