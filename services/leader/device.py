@@ -23,6 +23,8 @@ class DeviceReading:
     orientation: Quat
     engaged: bool
     buttons: int = 0
+    gripper: float = 0.0
+    """The gripper's opening on devices that have one (an omega.7's), else 0."""
 
 
 class LeaderDevice(Protocol):

@@ -139,6 +139,7 @@ class LeaderSite:
             orientation=reading.orientation,
             engaged=reading.engaged,
             buttons=reading.buttons,
+            gripper=reading.gripper,
             sim_time_ns=t if self.site.clock.name == "lockstep" else None,
             **fields,
         )
