@@ -306,7 +306,10 @@ class Subscription(Generic[M]):
             set_fields_set(message, fast.fields_set)
             set_extra(message, None)
             set_private(message, None)
-            self._deliver(key, arrival, message)
+            if self._stream:  # (a dict's items cost less, cold, than a model's attributes)
+                self._deliver(key, arrival, message, values["epoch"], values["seq"])
+            else:
+                self._deliver(key, arrival, message, None, 0)
 
     def _take_batch(self, key: str, arrival: int, payload: bytes) -> None:
         try:
@@ -361,20 +364,22 @@ class Subscription(Generic[M]):
             except PayloadError as exc:
                 self._invalid(key, exc)
                 return
-        self._deliver(key, recv_ns, message)
+        # (isinstance on a pydantic class is a Python-level ABC check: done once, if it can)
+        if self._stream if self.cls is not None else isinstance(message, StreamMessage):
+            self._deliver(key, recv_ns, message, message.epoch, message.seq)  # type: ignore[attr-defined]
+        else:
+            self._deliver(key, recv_ns, message, None, 0)
 
-    def _deliver(self, key: str, recv_ns: int, message: Any) -> None:
-        """Check the sequence, count and hand on one decoded message.
+    def _deliver(self, key: str, recv_ns: int, message: Any, epoch: int | None, seq: int) -> None:
+        """Check the sequence (of a stream message: `epoch` not None), count and hand on
+        one decoded message.
 
         This runs for every sample of every 1 kHz stream, with caches gone cold since the
         last one, where each Python call costs 1–3 µs: so it calls as little as it can
         (the sequence check, the handler) and does the rest inline."""
         counters = self._fixed_counters or self._counters(key)
         verdict = IN_ORDER
-        # (isinstance on a pydantic class is a Python-level ABC check: done once, if it can)
-        stream = self._stream if self.cls is not None else isinstance(message, StreamMessage)
-        if stream:
-            epoch, seq = message.epoch, message.seq
+        if epoch is not None:
             sequence = counters.sequence
             last_seq = sequence.last_by_epoch.get(epoch)
             # `SequenceTracker.check`'s common case, inline:
@@ -405,7 +410,7 @@ class Subscription(Generic[M]):
                 self._handler_failed(received)
         else:
             self._hand_on(received)
-        if stream:  # after the hold took it: a lockstep clock waiting on this may go on
+        if epoch is not None:  # after the hold took it: a lockstep clock waiting on this may go on
             delivered = counters.delivered
             if seq > delivered.get(epoch, 0):
                 delivered[epoch] = seq
