@@ -36,10 +36,15 @@ REORDERED = SeqVerdict.REORDERED
 class SequenceTracker:
     """Tracks the last sequence number of each sender epoch seen on one key."""
 
+    # Slots: the receive path reads and writes these for every sample, cold (a slot is read
+    # at a fixed offset; an instance dict is probed first).
+    __slots__ = ("_max_epochs", "duplicates", "last_by_epoch", "lost", "new_epochs", "received",
+                 "reordered")  # fmt: skip
+
     def __init__(self, max_epochs: int = 16) -> None:
         self.last_by_epoch: OrderedDict[int, int] = OrderedDict()
         """Last accepted sequence number per sender epoch. Read-only outside this class,
-        except for the in-order case that `Subscription._accept` handles inline (as `check`
+        except for the in-order case that `Subscription._deliver` handles inline (as `check`
         would: store seq, count it received)."""
         self._max_epochs = max_epochs
         self.received = 0

@@ -92,6 +92,9 @@ class Received(msgspec.Struct, Generic[M]):
 class StreamCounters:
     """Receive-side counters of one key, reported in LinkStatistics."""
 
+    __slots__ = ("delivered", "gap_ns_max", "invalid", "key", "last_recv_ns", "sequence",
+                 "window_received")  # fmt: skip  (slots: as SequenceTracker's)
+
     def __init__(self, key: str) -> None:
         self.key = key
         self.sequence = SequenceTracker()
