@@ -97,19 +97,19 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None
 
         # The application's part (the robot state) is the same every time; the echo of the
         # command is what changes. Only the transport's work is timed beside raw Zenoh.
-        template = _state_fields(LeaderCommand(epoch=1, seq=1, send_time_ns=1, **_command_fields()))
-        for echoed in ("echo_epoch", "echo_seq", "echo_send_time_ns"):
-            del template[echoed]
+        # The map is filled once and copied per echo, as `Publisher.fields` allows.
+        template = state_pub.fields()
+        template.update(
+            _state_fields(LeaderCommand(epoch=1, seq=1, send_time_ns=1, **_command_fields()))
+        )
 
         def on_cmd(received: Received[LeaderCommand]) -> None:
             cmd = received.message
-            # One keyword dict, as the follower's own `send(...)` call builds.
-            state_pub.send(
-                **template,
-                echo_epoch=cmd.epoch,
-                echo_seq=cmd.seq,
-                echo_send_time_ns=cmd.send_time_ns,
-            )
+            fields = template.copy()
+            fields["echo_epoch"] = cmd.epoch
+            fields["echo_seq"] = cmd.seq
+            fields["echo_send_time_ns"] = cmd.send_time_ns
+            state_pub.send_fields(fields)
             pleura_span.append(time.monotonic_ns() - received.recv_ns)
 
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
@@ -156,14 +156,15 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             site.subscribe(site.keys.follower_state, FollowerState, on_state)
             cmd_pub = site.publisher(site.keys.leader_cmd, LeaderCommand, StreamKind.CONTROL)
             pad = bytes(ping_size - 8)
-            fields = _command_fields()
+            command = cmd_pub.fields()
+            command.update(_command_fields())
             # Warm up until both kinds of pong come back, then measure from a clean slate.
             deadline = time.monotonic() + 20.0
             k = -1
             while (not raw_rtt or not pleura_rtt) and time.monotonic() < deadline:
                 raw_sent[k] = time.monotonic_ns()
                 raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
-                cmd_pub.send(**fields)
+                cmd_pub.send_fields(command.copy())
                 k -= 1
                 time.sleep(0.01)
             time.sleep(0.2)
@@ -179,7 +180,7 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
                     raw_send_span.append(time.monotonic_ns() - start)
                 else:
                     start = time.monotonic_ns()
-                    cmd_pub.send(**fields)
+                    cmd_pub.send_fields(command.copy())
                     pleura_send_span.append(time.monotonic_ns() - start)
                     pleura_sent += 1
 

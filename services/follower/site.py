@@ -209,15 +209,19 @@ class FollowerSite:
         for transition in result.transitions:
             self.site.event(transition.event_kind, detail=transition.reason)
         sim_time = deadline_ns if self._lockstep else None
-        self._state.send(
-            **self.core.gate.echo(now), **result.follower_state_fields(), sim_time_ns=sim_time
-        )
+        state = self._state.fields()
+        state.update(self.core.gate.echo(now))
+        state.update(result.follower_state_fields())
+        state["sim_time_ns"] = sim_time
+        self._state.send_fields(state)
         fixtures = self.fixtures
+        status = self._vf.fields()
         if fixtures is not None and fixtures.last is not None:
-            self._vf.send(**fixtures.last.status_fields(), sim_time_ns=sim_time)
+            status.update(fixtures.last.status_fields())
         else:
-            self._vf.send(enabled=bool(fixtures is not None and fixtures.enabled),
-                          sim_time_ns=sim_time)  # fmt: skip
+            status["enabled"] = bool(fixtures is not None and fixtures.enabled)
+        status["sim_time_ns"] = sim_time
+        self._vf.send_fields(status)
 
     def _fail(self, what: str, estop: bool) -> None:
         self.failures += 1

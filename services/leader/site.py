@@ -127,22 +127,19 @@ class LeaderSite:
         if self._observer is not None:
             self._observer.observe_state(s.tcp_position, s.tcp_orientation, s.wrench)
         reading = self.device.read(t)
-        fields = {
-            "echo_epoch": s.epoch,
-            "echo_seq": s.seq,
-            "echo_send_time_ns": s.send_time_ns,
-            "echo_age_ns": self.site.clock.now_ns() - echo.recv_ns,
-        }
+        fields = self._cmd.fields()
+        fields["echo_epoch"] = s.epoch
+        fields["echo_seq"] = s.seq
+        fields["echo_send_time_ns"] = s.send_time_ns
+        fields["echo_age_ns"] = self.site.clock.now_ns() - echo.recv_ns
         self.device.render(self.renderer.wrench(t), t)
-        self._cmd.send(
-            position=reading.position,
-            orientation=reading.orientation,
-            engaged=reading.engaged,
-            buttons=reading.buttons,
-            gripper=reading.gripper,
-            sim_time_ns=t if self.site.clock.name == "lockstep" else None,
-            **fields,
-        )
+        fields["position"] = reading.position
+        fields["orientation"] = reading.orientation
+        fields["engaged"] = reading.engaged
+        fields["buttons"] = reading.buttons
+        fields["gripper"] = reading.gripper
+        fields["sim_time_ns"] = t if self.site.clock.name == "lockstep" else None
+        self._cmd.send_fields(fields)
         if k % 1000 == 999 and self.expected_delay_s is None:
             self._update_delay()
         if self.exam is not None:

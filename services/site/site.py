@@ -46,7 +46,14 @@ from schemas.batch import (
     payloads_in,
     unpack_batch,
 )
-from schemas.codec import SCHEMA_FIELD, VERSION_FIELD, pack_fields, pack_plain_fields
+from schemas.codec import (
+    REQUIRED,
+    SCHEMA_FIELD,
+    VERSION_FIELD,
+    blank_map,
+    pack_fields,
+    pack_plain_fields,
+)
 from schemas.fast_decoder import (
     FAST_REFUSED,
     fast_decoder,
@@ -92,8 +99,9 @@ class Received(msgspec.Struct, Generic[M]):
 class StreamCounters:
     """Receive-side counters of one key, reported in LinkStatistics."""
 
+    # (slots: as SequenceTracker's)
     __slots__ = ("delivered", "gap_ns_max", "invalid", "key", "last_recv_ns", "sequence",
-                 "window_received")  # fmt: skip  (slots: as SequenceTracker's)
+                 "window_received")  # fmt: skip
 
     def __init__(self, key: str) -> None:
         self.key = key
@@ -137,7 +145,8 @@ class Publisher(Generic[M]):
         self._build = VALIDATE_SEND or cls.HAS_BULK
         """`send` builds the model: to validate on sending, or to lay out bulk arrays."""
         self._pack = pack_plain_fields
-        """How `send` packs: plain values until a caller hands it a numpy value."""
+        """How `send_fields` packs: plain values until a caller hands it a numpy value."""
+        self._blank, self._factories = blank_map(cls)
         self._schema_name, self._schema_version = cls.SCHEMA, cls.VERSION
         self._encoding = zenoh.Encoding(encoding_for(cls))
         qos = publisher_qos(kind)
@@ -160,14 +169,35 @@ class Publisher(Generic[M]):
         self.put(message)
         return message
 
-    def send(self, **fields: Any) -> None:
-        """The 1 kHz path: stamp and encode the fields without building the model.
+    def fields(self) -> dict[str, Any]:
+        """A new wire map to fill in and pass to `send_fields`: every field of the schema in
+        order, defaults set, the required ones (stamps aside) still to set. A filled map may
+        be kept as a template and copied (`dict.copy`) for each message."""
+        fields = self._blank.copy()
+        for name, factory in self._factories:
+            fields[name] = factory()
+        return fields
 
-        Receivers validate every payload; set PLEURA_VALIDATE_SEND=1 (the tests do) to
-        validate on the sending side too and catch a sender's bug where it happens.
+    def send(self, **fields: Any) -> None:
+        """Stamp and send a message given as keywords: `send_fields` with `fields()`
+        updated from them (the 1 kHz senders fill a map themselves and save about 5 µs)."""
+        full = self._blank.copy()
+        for name, factory in self._factories:
+            full[name] = factory()
+        full.update(fields)
+        self.send_fields(full)
+
+    def send_fields(self, fields: dict[str, Any]) -> None:
+        """The 1 kHz path: stamp and encode a wire map (from `fields()`; it becomes the
+        payload: do not reuse it) without building the model.
+
+        A map with every field in place costs about half what keywords do, cold: no dict
+        is built for the call, and the stamps and the tag overwrite keys it already has
+        (no resize). Receivers validate every payload; set PLEURA_VALIDATE_SEND=1 (the
+        tests do) to validate on the sending side too and catch a sender's bug there.
         """
         if self._build:
-            self.publish(**fields)
+            self.publish(**{k: v for k, v in fields.items() if v is not REQUIRED and k[0] != "_"})
             return
         # `_stamp`, the schema tag and the packing, inline: cold, between two 1 kHz samples,
         # each Python call costs 1–3 µs, a large part of what the transport adds to Zenoh.
@@ -184,13 +214,23 @@ class Publisher(Generic[M]):
         fields[VERSION_FIELD] = self._schema_version
         try:
             payload = self._pack(fields)
-        except TypeError:  # a numpy value: this stream packs with numpy support from now on
-            self._pack = pack_fields
-            payload = pack_fields(fields)
+        except TypeError:
+            payload = self._pack_numpy(fields)
         if self._held is None and site.injector.routes["out"].get(self.key, False) is None:
             self._publisher.put(payload)  # unmodelled: the common case
         else:
             self.put_bytes(payload)
+
+    def _pack_numpy(self, fields: dict[str, Any]) -> bytes:
+        """A map the plain packer refused: a required field left unset is the sender's
+        error; a numpy value makes this stream pack with numpy support from now on."""
+        missing = [name for name, value in fields.items() if value is REQUIRED]
+        if missing:
+            if self._stream:
+                self.seq -= 1  # nothing was sent: no gap for the receivers
+            raise ValueError(f"{self.cls.__name__} on {self.key}: {', '.join(missing)} not set")
+        self._pack = pack_fields
+        return pack_fields(fields)
 
     def _stamp(self, fields: dict[str, Any]) -> None:
         """`publish`'s stamp (`send` has it inline)."""

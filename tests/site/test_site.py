@@ -7,11 +7,13 @@ import time
 
 import numpy as np
 import ormsgpack
+import pytest
 import zenoh
 from pleura_testing import wait_for
+from pydantic import ValidationError
 
 import schemas as s
-from schemas.codec import pack_fields, pack_plain_fields, to_dict
+from schemas.codec import REQUIRED, blank_map, pack_fields, pack_plain_fields, to_dict
 from services.site.site import Site
 
 POSE = {"position": (0.5, 0.0, 0.4), "orientation": (1.0, 0.0, 0.0, 0.0)}
@@ -276,8 +278,9 @@ def test_an_open_site_has_frozen_its_heap_unless_told_not_to(hub_and_peer) -> No
 
 
 def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_peer) -> None:
-    """`send` without send-side validation (as sites run outside the tests) packs plain
-    values without numpy support, and switches a stream to it on its first numpy value."""
+    """`send`/`send_fields` without send-side validation (as sites run outside the tests)
+    pack plain values without numpy support, and switch a stream to it on its first numpy
+    value; a required field left unset is refused at the sender, with no gap in seq."""
     hub, peer = hub_and_peer
     with (
         Site("follower", "t", hub, stats_period_s=0) as f,
@@ -290,7 +293,11 @@ def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_pee
         time.sleep(0.3)
         pub.send(**POSE, engaged=True)
         assert pub._pack is pack_plain_fields
-        pub.send(position=np.array([0.1, 0.2, 0.3]), orientation=POSE["orientation"])
+        with pytest.raises(ValueError, match=r"LeaderCommand on .*: orientation not set"):
+            pub.send(position=POSE["position"])
+        fields = pub.fields()
+        fields.update(position=np.array([0.1, 0.2, 0.3]), orientation=POSE["orientation"])
+        pub.send_fields(fields)
         assert pub._pack is pack_fields
         pub.send(**POSE, buttons=np.int64(2))
         assert wait_for(lambda: len(sub._queue) == 3)
@@ -299,3 +306,29 @@ def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_pee
         assert got[0].engaged and got[0].position == POSE["position"]
         assert got[1].position == (0.1, 0.2, 0.3) and got[1].engaged is False  # default filled
         assert got[2].buttons == 2 and type(got[2].buttons) is int
+
+
+def test_a_blank_map_holds_every_field_in_wire_order_with_fresh_factory_values() -> None:
+    blank, factories = blank_map(s.VFStatus)
+    message = s.VFStatus(epoch=1, seq=2, send_time_ns=3)
+    assert list(blank) == list(to_dict(message))  # the same keys, in the same order
+    assert [name for name, value in blank.items() if value is REQUIRED] == [
+        "epoch", "seq", "send_time_ns", "active_ribs", "active_cones"
+    ]  # fmt: skip
+    assert {name for name, _ in factories} == {"active_ribs", "active_cones"}
+
+
+def test_send_fields_validates_on_the_sending_side_when_asked(hub_and_peer) -> None:
+    hub, _ = hub_and_peer
+    with Site("leader", "t", hub, stats_period_s=0) as ld:
+        pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+        assert pub._build  # PLEURA_VALIDATE_SEND=1 in the tests
+        fields = pub.fields()
+        fields["position"] = POSE["position"]
+        with pytest.raises(ValidationError, match="orientation"):
+            pub.send_fields(fields)
+        fields = pub.fields()
+        fields.update(POSE)
+        fields["buttons"] = -1
+        with pytest.raises(ValidationError, match="buttons"):
+            pub.send_fields(fields)
