@@ -5,7 +5,8 @@ same size as the encoded LeaderCommand, echoed as bytes of the size of an encode
 FollowerState); odd cycles send a LeaderCommand through pleura's `Site` (validate, encode,
 network layer at zero delay, decode, sequence check) answered from the receive callback with
 a FollowerState. Both use identical QoS. Times are taken in the receive callback. The added
-latency is the difference of the two distributions' percentiles in the same run.
+latency is the difference of the two distributions' percentiles in the same run. pleura's
+messages carry every field, as the leader and follower sites send them (`send_fields`).
 """
 
 from __future__ import annotations
