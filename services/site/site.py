@@ -181,9 +181,7 @@ class Publisher(Generic[M]):
     def send(self, **fields: Any) -> None:
         """Stamp and send a message given as keywords: `send_fields` with `fields()`
         updated from them (the 1 kHz senders fill a map themselves and save about 5 µs)."""
-        full = self._blank.copy()
-        for name, factory in self._factories:
-            full[name] = factory()
+        full = self.fields()
         full.update(fields)
         self.send_fields(full)
 
@@ -215,13 +213,13 @@ class Publisher(Generic[M]):
         try:
             payload = self._pack(fields)
         except TypeError:
-            payload = self._pack_numpy(fields)
+            payload = self._pack_refused(fields)
         if self._held is None and site.injector.routes["out"].get(self.key, False) is None:
             self._publisher.put(payload)  # unmodelled: the common case
         else:
             self.put_bytes(payload)
 
-    def _pack_numpy(self, fields: dict[str, Any]) -> bytes:
+    def _pack_refused(self, fields: dict[str, Any]) -> bytes:
         """A map the plain packer refused: a required field left unset is the sender's
         error; a numpy value makes this stream pack with numpy support from now on."""
         missing = [name for name, value in fields.items() if value is REQUIRED]
@@ -335,7 +333,7 @@ class Subscription(Generic[M]):
             self._accept(key, arrival, payload)
         else:
             # The common case: `_accept` with `FastDecoder.decode` inline. Cold, between two
-            # 1 kHz samples, each Python call costs 1-3 µs; this saves two of them.
+            # 1 kHz samples, each Python call costs 1-3 µs; this saves the decoder's.
             try:
                 values = fast.decode_values(payload)
             except FAST_REFUSED:
