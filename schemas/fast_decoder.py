@@ -110,7 +110,6 @@ class FastDecoder:
         factories: dict[str, Any],
     ):
         self.model = model
-        self.names = list(template)
         self.decode_values = msgspec.msgpack.Decoder(typed_dict).decode
         """The payload's validated fields and schema tag, as a dict (raises FAST_REFUSED)."""
         self.count = len(template)
