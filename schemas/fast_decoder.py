@@ -21,9 +21,9 @@ import msgspec
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
-from pydantic_core import PydanticUndefined
 
 from schemas.base import SCHEMA_FIELD, VERSION_FIELD
+from schemas.wire_map import blank_map
 
 FLOAT_MAX = sys.float_info.max
 
@@ -90,9 +90,6 @@ set_private = BaseModel.__dict__["__pydantic_private__"].__set__
 FAST_REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
 """What `FastDecoder.decode_values` raises for a payload the slow path must decide."""
 
-_UNSET: Any = None
-"""A required field's place in the fill template: the decoder has always put its value there."""
-
 
 class FastDecoder:
     """Decodes one schema's payloads straight into its pydantic model, or returns None.
@@ -130,29 +127,22 @@ class FastDecoder:
         # The payload's schema tag, checked by msgspec in C: any other name or version (an
         # older minor one included) is the slow path's to accept or explain.
         keys: dict[str, Any] = {SCHEMA_FIELD: Literal[schema], VERSION_FIELD: Literal[version]}
-        template: dict[str, Any] = {}
-        factories: dict[str, Any] = {}
+        # The fill template: the sender's blank map without its tag. Its REQUIRED places are
+        # always overwritten: msgspec requires those fields, and factories fill the others.
+        blank, factories = blank_map(model)
+        template = {name: blank[name] for name in model.model_fields}
         for name, info in model.model_fields.items():
             if info.alias not in (None, name) or name in keys:
                 return None
+            if isinstance(template[name], (list, dict, set)):
+                return None  # shared by every instance: the model copies it, this would not
             try:
                 kind = _translate(info.annotation, list(info.metadata))
             except TypeError:
                 return None
-            if info.default_factory is not None:
-                factories[name] = info.default_factory
-                keys[name] = NotRequired[kind]
-                template[name] = _UNSET
-            elif info.default is PydanticUndefined:
-                keys[name] = kind
-                template[name] = _UNSET
-            else:
-                if isinstance(info.default, (list, dict, set)):
-                    return None  # shared by every instance: the model copies it, this would not
-                keys[name] = NotRequired[kind]
-                template[name] = info.default
+            keys[name] = kind if info.is_required() else NotRequired[kind]
         typed_dict = TypedDict(f"Fast{model.__name__}", keys)  # type: ignore[operator]
-        return cls(model, typed_dict, template, factories)
+        return cls(model, typed_dict, template, dict(factories))
 
     def decode(self, payload: bytes) -> BaseModel | None:
         """The validated model, or None when the slow path must decide (a schema tag other

@@ -46,14 +46,7 @@ from schemas.batch import (
     payloads_in,
     unpack_batch,
 )
-from schemas.codec import (
-    REQUIRED,
-    SCHEMA_FIELD,
-    VERSION_FIELD,
-    blank_map,
-    pack_fields,
-    pack_plain_fields,
-)
+from schemas.codec import SCHEMA_FIELD, VERSION_FIELD, pack_fields, pack_plain_fields
 from schemas.fast_decoder import (
     FAST_REFUSED,
     fast_decoder,
@@ -63,6 +56,7 @@ from schemas.fast_decoder import (
     set_fields_set,
     set_private,
 )
+from schemas.wire_map import REQUIRED, blank_map
 from services import __version__
 from services.site.clock import Clock, WallClock
 from services.site.network_injector import NetworkInjector
@@ -336,8 +330,8 @@ class Subscription(Generic[M]):
             # 1 kHz samples, each Python call costs 1-3 µs; this saves the decoder's.
             try:
                 values = fast.decode_values(payload)
-            except FAST_REFUSED:
-                self._accept(key, arrival, payload)  # decided, and explained, in full
+            except FAST_REFUSED:  # decided, and explained, in full
+                self._accept(key, arrival, payload, fast_refused=True)
                 return
             del values[SCHEMA_FIELD], values[VERSION_FIELD]
             if len(values) != fast.count:
@@ -393,12 +387,13 @@ class Subscription(Generic[M]):
             key, recv_ns, payload = arrived.popleft()
             self._accept(key, recv_ns, payload)
 
-    def _accept(self, key: str, recv_ns: int, payload: bytes) -> None:
-        """Decode (fast path first, pydantic for what it refuses), then `_deliver`."""
+    def _accept(self, key: str, recv_ns: int, payload: bytes, fast_refused: bool = False) -> None:
+        """Decode (fast path first, unless it has `fast_refused` the payload already;
+        pydantic for what it refuses), then `_deliver`."""
         if self.closed:
             return
         fast = self._fast
-        message = fast.decode(payload) if fast is not None else None
+        message = fast.decode(payload) if fast is not None and not fast_refused else None
         if message is None:  # refused by the fast path: decided (and explained) in full
             try:
                 message = decode(payload, self.cls or expected_schema(key))

@@ -13,7 +13,8 @@ from pleura_testing import wait_for
 from pydantic import ValidationError
 
 import schemas as s
-from schemas.codec import REQUIRED, blank_map, pack_fields, pack_plain_fields, to_dict
+from schemas.codec import pack_fields, pack_plain_fields, to_dict
+from schemas.wire_map import REQUIRED, blank_map
 from services.site.site import Site
 
 POSE = {"position": (0.5, 0.0, 0.4), "orientation": (1.0, 0.0, 0.0, 0.0)}
