@@ -7,6 +7,10 @@ network layer at zero delay, decode, sequence check) answered from the receive c
 a FollowerState. Both use identical QoS. Times are taken in the receive callback. The added
 latency is the difference of the two distributions' percentiles in the same run. pleura's
 messages carry every field, as the leader and follower sites send them (`send_fields`).
+
+Both processes read one monotonic clock (same machine), so each round trip also splits into
+one-way legs: forward (ping sent to echo arrival), echo (arrival to pong sent) and back (pong
+sent to its arrival). The bookkeeping for them happens after each put or arrival stamp.
 """
 
 from __future__ import annotations
@@ -78,11 +82,28 @@ def payload_sizes() -> tuple[int, int]:
     return len(encode(cmd)), len(encode(state))
 
 
+Echoes = dict[int, tuple[int, int]]
+"""Per ping (raw: its cycle; pleura: the command's seq): arrival and pong sent, in ns."""
+
+
+def one_way_legs(
+    sent: dict[int, int], echoes: Echoes, arrived: dict[int, int]
+) -> tuple[float, float, float] | None:
+    """Medians (µs) of forward, echo and back legs of the round trips seen whole, from the
+    ping's send time, the echo's arrival and pong-sent times and the pong's arrival."""
+    whole = [k for k in sent if k in echoes and k in arrived]
+    if not whole:
+        return None
+    times = np.array([(sent[k], *echoes[k], arrived[k]) for k in whole], dtype=np.int64)
+    forward, echo, back = np.median(np.diff(times, axis=1), axis=0) / 1e3
+    return float(forward), float(echo), float(back)
+
+
 def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None:
-    """The echoing side; reports how long each kind of echo took it, arrival to sent."""
+    """The echoing side; reports each echo's arrival and pong-sent times."""
     _, pong_size = payload_sizes()
-    raw_span: list[int] = []
-    pleura_span: list[int] = []
+    raw_echoes: Echoes = {}
+    pleura_echoes: Echoes = {}
     options = TransportOptions(listen=[f"tcp/127.0.0.1:{port}"])
     with Site("follower", SESSION, options, stats_period_s=0, rt_priority=RT_PRIORITY) as site:
         raw_pub = site.session.declare_publisher(RAW_PONG, **publisher_qos(StreamKind.CONTROL))
@@ -90,8 +111,12 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None
 
         def on_raw(sample: zenoh.Sample) -> None:
             arrival = time.monotonic_ns()
-            raw_pub.put(sample.payload.to_bytes()[:8] + pad)
-            raw_span.append(time.monotonic_ns() - arrival)
+            ping = sample.payload.to_bytes()
+            raw_pub.put(ping[:8] + pad)
+            raw_echoes[int.from_bytes(ping[:8], "little", signed=True)] = (
+                arrival,
+                time.monotonic_ns(),
+            )
 
         site.session.declare_subscriber(RAW_PING, on_raw)
         state_pub = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
@@ -111,16 +136,23 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None
             fields["echo_seq"] = cmd.seq
             fields["echo_send_time_ns"] = cmd.send_time_ns
             state_pub.send_fields(fields)
-            pleura_span.append(time.monotonic_ns() - received.recv_ns)
+            pleura_echoes[cmd.seq] = (received.recv_ns, time.monotonic_ns())
 
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
         ready.set()
         done.wait()
-    spans.put((raw_span, pleura_span))
+    spans.put((raw_echoes, pleura_echoes))
 
 
 def _p50(spans_ns: list[int]) -> str:
     return f"{np.percentile(spans_ns, 50) / 1e3:.1f}" if spans_ns else "?"
+
+
+def _legs(raw: tuple[float, float, float] | None, pleura: tuple[float, float, float] | None) -> str:
+    if raw is None or pleura is None:
+        return "?"
+    names = ("forward", "echo", "back")
+    return ", ".join(f"{n} {r:.1f} / {p:.1f}" for n, r, p in zip(names, raw, pleura, strict=True))
 
 
 def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> dict[str, float]:
@@ -134,6 +166,10 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     cycles = int(seconds * rate_hz)
     raw_sent: dict[int, int] = {}
     raw_rtt: list[float] = []
+    raw_sent_at: dict[int, int] = {}
+    raw_arrived: dict[int, int] = {}
+    pleura_sent_at: dict[int, int] = {}
+    pleura_arrived: dict[int, int] = {}
     pleura_rtt: list[float] = []
     pleura_sent = 0
     raw_send_span: list[int] = []
@@ -149,9 +185,12 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
                 sent = raw_sent.pop(seq, None)
                 if sent is not None:
                     raw_rtt.append((now - sent) / 1e3)
+                    raw_arrived[seq] = now
 
             def on_state(received: Received[FollowerState]) -> None:
-                pleura_rtt.append((received.recv_ns - received.message.echo_send_time_ns) / 1e3)
+                state = received.message
+                pleura_rtt.append((received.recv_ns - state.echo_send_time_ns) / 1e3)
+                pleura_arrived[state.echo_seq] = received.recv_ns
 
             site.session.declare_subscriber(RAW_PONG, on_raw)
             site.subscribe(site.keys.follower_state, FollowerState, on_state)
@@ -172,6 +211,7 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             raw_sent.clear()
             raw_rtt.clear()
             pleura_rtt.clear()
+            pleura_arrived.clear()
 
             def cycle(k: int, deadline_ns: int) -> None:
                 nonlocal pleura_sent
@@ -179,10 +219,13 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
                     raw_sent[k] = start = time.monotonic_ns()
                     raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
                     raw_send_span.append(time.monotonic_ns() - start)
+                    raw_sent_at[k] = start
                 else:
                     start = time.monotonic_ns()
-                    cmd_pub.send_fields(command.copy())
+                    fields = command.copy()
+                    cmd_pub.send_fields(fields)
                     pleura_send_span.append(time.monotonic_ns() - start)
+                    pleura_sent_at[fields["seq"]] = fields["send_time_ns"]
                     pleura_sent += 1
 
             loop = FixedRateLoop(int(1e9 / rate_hz), site.clock)
@@ -191,9 +234,9 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     finally:
         done.set()
         try:
-            raw_echo_span, pleura_echo_span = spans.get(timeout=10)
+            raw_echoes, pleura_echoes = spans.get(timeout=10)
         except Exception:  # the ponger died: its spans are unknown, the RTTs still stand
-            raw_echo_span, pleura_echo_span = [], []
+            raw_echoes, pleura_echoes = {}, {}
         child.join(timeout=10)
     raw = np.asarray(raw_rtt)
     ple = np.asarray(pleura_rtt)
@@ -211,6 +254,10 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
         "lost": int(lost),
         "deadline_miss_pct": round(stats.miss_pct, 4),
     }
+    legs = _legs(
+        one_way_legs(raw_sent_at, raw_echoes, raw_arrived),
+        one_way_legs(pleura_sent_at, pleura_echoes, pleura_arrived),
+    )
     print(
         f"wire: {cycles} cycles at {rate_hz:.0f} Hz, payloads {payload_sizes()} B\n"
         f"  raw    RTT p50 {raw_p50:7.1f} µs  p99 {raw_p99:7.1f} µs  ({raw.size} pongs)\n"
@@ -220,7 +267,9 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
         f"  loop lateness p99 {stats.lateness_us_p99:.0f} µs, misses {stats.miss_pct:.3f} %\n"
         f"  where the time goes (p50, µs; raw / pleura): "
         f"ping send {_p50(raw_send_span)} / {_p50(pleura_send_span)}, "
-        f"echo (arrival to pong sent) {_p50(raw_echo_span)} / {_p50(pleura_echo_span)}"
+        f"echo (arrival to pong sent) {_p50([b - a for a, b in raw_echoes.values()])} / "
+        f"{_p50([b - a for a, b in pleura_echoes.values()])}\n"
+        f"  one-way legs (p50, µs; raw / pleura): {legs}"
     )
     print(json.dumps(result))
     return result

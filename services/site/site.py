@@ -189,7 +189,7 @@ class Publisher(Generic[M]):
         tests do) to validate on the sending side too and catch a sender's bug there.
         """
         if self._build:
-            self.publish(**{k: v for k, v in fields.items() if v is not REQUIRED and k[0] != "_"})
+            self._send_built(fields)
             return
         # `_stamp`, the schema tag and the packing, inline: cold, between two 1 kHz samples,
         # each Python call costs 1–3 µs, a large part of what the transport adds to Zenoh.
@@ -212,6 +212,21 @@ class Publisher(Generic[M]):
             self._publisher.put(payload)  # unmodelled: the common case
         else:
             self.put_bytes(payload)
+
+    def _send_built(self, fields: dict[str, Any]) -> None:
+        """`send_fields` through the model (validated, or with bulk arrays): stamped in
+        place all the same, so a caller may read its stamps back; a map the model refuses
+        spends no seq number."""
+        self._stamp(fields)
+        try:
+            message = self.cls(
+                **{k: v for k, v in fields.items() if v is not REQUIRED and k[0] != "_"}
+            )
+        except ValueError:
+            if self._stream:
+                self.seq -= 1  # nothing was sent: no gap for the receivers
+            raise
+        self.put(message)
 
     def _pack_refused(self, fields: dict[str, Any]) -> bytes:
         """A map the plain packer refused: a required field left unset is the sender's

@@ -333,3 +333,10 @@ def test_send_fields_validates_on_the_sending_side_when_asked(hub_and_peer) -> N
         fields["buttons"] = -1
         with pytest.raises(ValidationError, match="buttons"):
             pub.send_fields(fields)
+        assert pub.seq == 0  # refused maps spend no seq number
+        fields = pub.fields()
+        fields.update(POSE)
+        pub.send_fields(fields)
+        # stamped in place, as on the unvalidated path: a sender may read its stamps back
+        assert fields["seq"] == pub.seq == 1 and fields["epoch"] == ld.epoch
+        assert fields["send_time_ns"] > 0
