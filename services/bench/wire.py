@@ -165,13 +165,13 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     ping_size, _ = payload_sizes()
     cycles = int(seconds * rate_hz)
     raw_sent: dict[int, int] = {}
-    raw_rtt: list[float] = []
-    raw_sent_at: dict[int, int] = {}
     raw_arrived: dict[int, int] = {}
-    pleura_sent_at: dict[int, int] = {}
+    raw_rtt: list[float] = []
+    pleura_sent: dict[int, int] = {}
+    """The stamps of the commands whose state came back (echoed in it), by seq."""
     pleura_arrived: dict[int, int] = {}
     pleura_rtt: list[float] = []
-    pleura_sent = 0
+    pleura_pings = 0
     raw_send_span: list[int] = []
     pleura_send_span: list[int] = []
     options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
@@ -182,14 +182,15 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             def on_raw(sample: zenoh.Sample) -> None:
                 now = time.monotonic_ns()
                 seq = int.from_bytes(sample.payload.to_bytes()[:8], "little", signed=True)
-                sent = raw_sent.pop(seq, None)
-                if sent is not None:
+                sent = raw_sent.get(seq)
+                if sent is not None and seq not in raw_arrived:
                     raw_rtt.append((now - sent) / 1e3)
                     raw_arrived[seq] = now
 
             def on_state(received: Received[FollowerState]) -> None:
                 state = received.message
                 pleura_rtt.append((received.recv_ns - state.echo_send_time_ns) / 1e3)
+                pleura_sent[state.echo_seq] = state.echo_send_time_ns
                 pleura_arrived[state.echo_seq] = received.recv_ns
 
             site.session.declare_subscriber(RAW_PONG, on_raw)
@@ -208,25 +209,22 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
                 k -= 1
                 time.sleep(0.01)
             time.sleep(0.2)
-            raw_sent.clear()
-            raw_rtt.clear()
-            pleura_rtt.clear()
-            pleura_arrived.clear()
+            for warmed_up in (raw_sent, raw_arrived, raw_rtt):
+                warmed_up.clear()
+            for warmed_up in (pleura_sent, pleura_arrived, pleura_rtt):
+                warmed_up.clear()
 
             def cycle(k: int, deadline_ns: int) -> None:
-                nonlocal pleura_sent
+                nonlocal pleura_pings
                 if k % 2 == 0:
                     raw_sent[k] = start = time.monotonic_ns()
                     raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
                     raw_send_span.append(time.monotonic_ns() - start)
-                    raw_sent_at[k] = start
                 else:
                     start = time.monotonic_ns()
-                    fields = command.copy()
-                    cmd_pub.send_fields(fields)
+                    cmd_pub.send_fields(command.copy())
                     pleura_send_span.append(time.monotonic_ns() - start)
-                    pleura_sent_at[fields["seq"]] = fields["send_time_ns"]
-                    pleura_sent += 1
+                    pleura_pings += 1
 
             loop = FixedRateLoop(int(1e9 / rate_hz), site.clock)
             stats = loop.run(cycle, max_cycles=cycles)
@@ -243,7 +241,7 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     raw_p50, raw_p99 = np.percentile(raw, [50, 99]) if raw.size else (np.nan, np.nan)
     ple_p50, ple_p99 = np.percentile(ple, [50, 99]) if ple.size else (np.nan, np.nan)
     raw_expected = (cycles + 1) // 2
-    lost = (raw_expected - raw.size) + (pleura_sent - ple.size)
+    lost = (raw_expected - raw.size) + (pleura_pings - ple.size)
     result = {
         "raw_rtt_us_p50": round(float(raw_p50), 1),
         "raw_rtt_us_p99": round(float(raw_p99), 1),
@@ -255,8 +253,8 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
         "deadline_miss_pct": round(stats.miss_pct, 4),
     }
     legs = _legs(
-        one_way_legs(raw_sent_at, raw_echoes, raw_arrived),
-        one_way_legs(pleura_sent_at, pleura_echoes, pleura_arrived),
+        one_way_legs(raw_sent, raw_echoes, raw_arrived),
+        one_way_legs(pleura_sent, pleura_echoes, pleura_arrived),
     )
     print(
         f"wire: {cycles} cycles at {rate_hz:.0f} Hz, payloads {payload_sizes()} B\n"
