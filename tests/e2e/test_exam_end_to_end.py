@@ -138,6 +138,10 @@ def test_the_recording_holds_every_key_of_the_session_and_replays(
                 "tcp/127.0.0.1:0",
                 "--wait-matching",
                 "10",
+                # Into a recorder: lossless. With the live QoS a 4x burst may drop the
+                # one anatomy model (bulk, DROP), and this test is about the keys.
+                "--congestion",
+                "block",
             ),
             capture_output=True,
             text=True,
