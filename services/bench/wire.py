@@ -99,7 +99,7 @@ def one_way_legs(
     return float(forward), float(echo), float(back)
 
 
-def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None:
+def _ponger(port: int, ready: mp.Event, done: mp.Event, echoes: mp.Queue) -> None:
     """The echoing side; reports each echo's arrival and pong-sent times."""
     _, pong_size = payload_sizes()
     raw_echoes: Echoes = {}
@@ -141,7 +141,7 @@ def _ponger(port: int, ready: mp.Event, done: mp.Event, spans: mp.Queue) -> None
         site.subscribe(site.keys.leader_cmd, LeaderCommand, on_cmd)
         ready.set()
         done.wait()
-    spans.put((raw_echoes, pleura_echoes))
+    echoes.put((raw_echoes, pleura_echoes))
 
 
 def _p50(spans_ns: list[int]) -> str:
@@ -157,20 +157,19 @@ def _legs(raw: tuple[float, float, float] | None, pleura: tuple[float, float, fl
 
 def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> dict[str, float]:
     ctx = mp.get_context("spawn")  # Zenoh sessions must be opened after any fork
-    ready, done, spans = ctx.Event(), ctx.Event(), ctx.Queue()
-    child = ctx.Process(target=_ponger, args=(port, ready, done, spans), daemon=True)
+    ready, done, echoes = ctx.Event(), ctx.Event(), ctx.Queue()
+    child = ctx.Process(target=_ponger, args=(port, ready, done, echoes), daemon=True)
     child.start()
     if not ready.wait(30):
         raise RuntimeError("bench wire: ponger did not start")
     ping_size, _ = payload_sizes()
     cycles = int(seconds * rate_hz)
+    # Send and arrival times (ns) by ping: the round trips and their legs.
     raw_sent: dict[int, int] = {}
     raw_arrived: dict[int, int] = {}
-    raw_rtt: list[float] = []
     pleura_sent: dict[int, int] = {}
     """The stamps of the commands whose state came back (echoed in it), by seq."""
     pleura_arrived: dict[int, int] = {}
-    pleura_rtt: list[float] = []
     pleura_pings = 0
     raw_send_span: list[int] = []
     pleura_send_span: list[int] = []
@@ -182,14 +181,11 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             def on_raw(sample: zenoh.Sample) -> None:
                 now = time.monotonic_ns()
                 seq = int.from_bytes(sample.payload.to_bytes()[:8], "little", signed=True)
-                sent = raw_sent.get(seq)
-                if sent is not None and seq not in raw_arrived:
-                    raw_rtt.append((now - sent) / 1e3)
+                if seq in raw_sent and seq not in raw_arrived:
                     raw_arrived[seq] = now
 
             def on_state(received: Received[FollowerState]) -> None:
                 state = received.message
-                pleura_rtt.append((received.recv_ns - state.echo_send_time_ns) / 1e3)
                 pleura_sent[state.echo_seq] = state.echo_send_time_ns
                 pleura_arrived[state.echo_seq] = received.recv_ns
 
@@ -202,16 +198,14 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
             # Warm up until both kinds of pong come back, then measure from a clean slate.
             deadline = time.monotonic() + 20.0
             k = -1
-            while (not raw_rtt or not pleura_rtt) and time.monotonic() < deadline:
+            while (not raw_arrived or not pleura_arrived) and time.monotonic() < deadline:
                 raw_sent[k] = time.monotonic_ns()
                 raw_pub.put(k.to_bytes(8, "little", signed=True) + pad)
                 cmd_pub.send_fields(command.copy())
                 k -= 1
                 time.sleep(0.01)
             time.sleep(0.2)
-            for warmed_up in (raw_sent, raw_arrived, raw_rtt):
-                warmed_up.clear()
-            for warmed_up in (pleura_sent, pleura_arrived, pleura_rtt):
+            for warmed_up in (raw_sent, raw_arrived, pleura_sent, pleura_arrived):
                 warmed_up.clear()
 
             def cycle(k: int, deadline_ns: int) -> None:
@@ -232,12 +226,12 @@ def run(seconds: float = 30.0, rate_hz: float = 1000.0, port: int = 17490) -> di
     finally:
         done.set()
         try:
-            raw_echoes, pleura_echoes = spans.get(timeout=10)
-        except Exception:  # the ponger died: its spans are unknown, the RTTs still stand
+            raw_echoes, pleura_echoes = echoes.get(timeout=10)
+        except Exception:  # the ponger died: its echoes are unknown, the RTTs still stand
             raw_echoes, pleura_echoes = {}, {}
         child.join(timeout=10)
-    raw = np.asarray(raw_rtt)
-    ple = np.asarray(pleura_rtt)
+    raw = np.array([t - raw_sent[k] for k, t in raw_arrived.items()]) / 1e3  # µs
+    ple = np.array([t - pleura_sent[k] for k, t in pleura_arrived.items()]) / 1e3
     raw_p50, raw_p99 = np.percentile(raw, [50, 99]) if raw.size else (np.nan, np.nan)
     ple_p50, ple_p99 = np.percentile(ple, [50, 99]) if ple.size else (np.nan, np.nan)
     raw_expected = (cycles + 1) // 2

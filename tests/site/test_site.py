@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import gc
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import ormsgpack
@@ -24,7 +26,9 @@ def _connected(a: Site, b: Site) -> bool:
     return wait_for(lambda: len(a.session.info.peers_zid()) > 0, 5.0)
 
 
-def test_messages_flow_with_stamps(hub_and_peer) -> None:
+@contextmanager
+def _command_link(hub_and_peer) -> Iterator[tuple[Site, object]]:
+    """A follower subscribed to leader commands and a leader connected to it."""
     hub, peer = hub_and_peer
     with (
         Site("follower", "t", hub, stats_period_s=0) as f,
@@ -32,6 +36,11 @@ def test_messages_flow_with_stamps(hub_and_peer) -> None:
     ):
         sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
         assert _connected(f, ld)
+        yield ld, sub
+
+
+def test_messages_flow_with_stamps(hub_and_peer) -> None:
+    with _command_link(hub_and_peer) as (ld, sub):
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
         time.sleep(0.3)
         before = time.monotonic_ns()
@@ -48,13 +57,7 @@ def test_messages_flow_with_stamps(hub_and_peer) -> None:
 
 
 def test_bad_payloads_are_counted_by_reason_and_the_site_keeps_serving(hub_and_peer) -> None:
-    hub, peer = hub_and_peer
-    with (
-        Site("follower", "t", hub, stats_period_s=0) as f,
-        Site("leader", "t", peer, stats_period_s=0) as ld,
-    ):
-        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
-        assert _connected(f, ld)
+    with _command_link(hub_and_peer) as (ld, sub):
         time.sleep(0.3)
         key = ld.keys.leader_cmd
         good = to_dict(s.LeaderCommand(epoch=9, seq=1, send_time_ns=1, **POSE))
@@ -282,13 +285,7 @@ def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_pee
     """`send`/`send_fields` without send-side validation (as sites run outside the tests)
     pack plain values without numpy support, and switch a stream to it on its first numpy
     value; a required field left unset is refused at the sender, with no gap in seq."""
-    hub, peer = hub_and_peer
-    with (
-        Site("follower", "t", hub, stats_period_s=0) as f,
-        Site("leader", "t", peer, stats_period_s=0) as ld,
-    ):
-        sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
-        assert _connected(f, ld)
+    with _command_link(hub_and_peer) as (ld, sub):
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
         pub._build = False
         time.sleep(0.3)
