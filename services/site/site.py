@@ -158,10 +158,7 @@ class Publisher(Generic[M]):
 
     def publish(self, **fields: Any) -> M:
         """Build (validated), stamp, encode and send a stream message; returns it."""
-        self._stamp(fields)
-        message = self.cls(**fields)
-        self.put(message)
-        return message
+        return self._publish_map(fields)
 
     def fields(self) -> dict[str, Any]:
         """A new wire map to fill in and pass to `send_fields`: every field of the schema in
@@ -189,7 +186,7 @@ class Publisher(Generic[M]):
         tests do) to validate on the sending side too and catch a sender's bug there.
         """
         if self._build:
-            self._send_built(fields)
+            self._publish_map(fields)
             return
         # `_stamp`, the schema tag and the packing, inline: cold, between two 1 kHz samples,
         # each Python call costs 1–3 µs, a large part of what the transport adds to Zenoh.
@@ -213,10 +210,10 @@ class Publisher(Generic[M]):
         else:
             self.put_bytes(payload)
 
-    def _send_built(self, fields: dict[str, Any]) -> None:
-        """`send_fields` through the model (validated, or with bulk arrays): stamped in
-        place all the same, so a caller may read its stamps back; a map the model refuses
-        spends no seq number."""
+    def _publish_map(self, fields: dict[str, Any]) -> M:
+        """`publish`, and `send_fields` through the model (validated, or with bulk arrays):
+        the map is stamped in place, so a caller may read its stamps back; its unset fields
+        and schema tag are left to the model; a map the model refuses spends no seq number."""
         self._stamp(fields)
         try:
             message = self.cls(
@@ -227,6 +224,7 @@ class Publisher(Generic[M]):
                 self.seq -= 1  # nothing was sent: no gap for the receivers
             raise
         self.put(message)
+        return message
 
     def _pack_refused(self, fields: dict[str, Any]) -> bytes:
         """A map the plain packer refused: a required field left unset is the sender's

@@ -337,3 +337,7 @@ def test_send_fields_validates_on_the_sending_side_when_asked(hub_and_peer) -> N
         # stamped in place, as on the unvalidated path: a sender may read its stamps back
         assert fields["seq"] == pub.seq == 1 and fields["epoch"] == ld.epoch
         assert fields["send_time_ns"] > 0
+        with pytest.raises(ValidationError, match="buttons"):
+            pub.publish(**POSE, buttons=-1)
+        assert pub.seq == 1  # nor do refused keywords: the next message follows on
+        assert pub.publish(**POSE).seq == 2
