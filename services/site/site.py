@@ -220,8 +220,7 @@ class Publisher(Generic[M]):
                 **{k: v for k, v in fields.items() if v is not REQUIRED and k[0] != "_"}
             )
         except ValueError:
-            if self._stream:
-                self.seq -= 1  # nothing was sent: no gap for the receivers
+            self._unstamp()
             raise
         self.put(message)
         return message
@@ -231,14 +230,19 @@ class Publisher(Generic[M]):
         error; a numpy value makes this stream pack with numpy support from now on."""
         missing = [name for name, value in fields.items() if value is REQUIRED]
         if missing:
-            if self._stream:
-                self.seq -= 1  # nothing was sent: no gap for the receivers
+            self._unstamp()
             raise ValueError(f"{self.cls.__name__} on {self.key}: {', '.join(missing)} not set")
         self._pack = pack_fields
         return pack_fields(fields)
 
+    def _unstamp(self) -> None:
+        """Take back the seq number of a message refused before it was sent, so that
+        receivers see no gap."""
+        if self._stream:
+            self.seq -= 1
+
     def _stamp(self, fields: dict[str, Any]) -> None:
-        """`publish`'s stamp (`send` has it inline)."""
+        """`_publish_map`'s stamp (`send_fields` has it inline)."""
         if self._stream:
             self.seq += 1
             site = self.site
