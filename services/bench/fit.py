@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from services.anatomy.anny_body_model import load_anny_body_model
-from services.anatomy.body_fit import FitConfig
-from services.anatomy.fit_evaluation import evaluate_fit
-from services.anatomy.fit_pipeline import configure_torch_threads, fit_anatomy
-from services.anatomy.synthetic_subject import sample_subject
-from services.anatomy.virtual_capture import capture_subject
+from services.anatomy.fit.anny_body_model import load_anny_body_model
+from services.anatomy.fit.body_fit import FitConfig
+from services.anatomy.fit.fit_evaluation import evaluate_fit
+from services.anatomy.fit.fit_pipeline import configure_torch_threads, fit_anatomy
+from services.anatomy.synthetic.synthetic_subject import sample_subject
+from services.anatomy.synthetic.virtual_capture import capture_subject
 
 BENCH_SEED_BASE = 1000
 PAPER_ANTHROPOMETRIC_ERR_CM = {"nd": 4.0, "nrbb": 3.0, "nlbb": 2.0}

@@ -19,8 +19,8 @@ import numpy as np
 
 from services.bench.follower_cycle import measure_cycle, press_trajectory
 from services.bench.machine_floor import reference_loop_misses
-from services.follower.contact_force import impact_peak, quasi_static_peak
-from services.follower.site import FollowerSite, build_simulated_arm
+from services.exam.contact_force import impact_peak, quasi_static_peak
+from services.follower.site.follower_site import FollowerSite, build_simulated_arm
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
 from services.site.site import Site
@@ -35,7 +35,7 @@ class PressingDevice:
     name = "pressing"
 
     def __init__(self) -> None:
-        from services.follower.patient_surface import default_chest_surface
+        from services.follower.simulation.patient_surface import default_chest_surface
 
         self.skin = default_chest_surface()
         self.start: np.ndarray | None = None

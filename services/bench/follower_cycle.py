@@ -20,14 +20,14 @@ import time
 import numpy as np
 
 from schemas import LeaderCommand
-from services.follower.contact_force import impact_peak, quasi_static_peak
-from services.follower.follower_core import FollowerCore
-from services.follower.impedance_controller import CartesianImpedanceController
-from services.follower.robot_model import RobotModel
-from services.follower.rotations import matrix_to_quat
-from services.follower.sim_robot import SimRobot
-from services.follower.workspace import HOME_JOINT_GUESS, HOME_POSITION, PROBE_FACING_PATIENT
-from services.follower.wrench_estimator import MomentumObserver
+from services.exam.contact_force import impact_peak, quasi_static_peak
+from services.follower.control.impedance_controller import CartesianImpedanceController
+from services.follower.control.robot_model import RobotModel
+from services.follower.control.wrench_estimator import MomentumObserver
+from services.follower.core.follower_core import FollowerCore
+from services.follower.core.workspace import HOME_JOINT_GUESS, HOME_POSITION, PROBE_FACING_PATIENT
+from services.follower.simulation.sim_robot import SimRobot
+from services.geometry.quaternions import matrix_to_quat
 
 PRESS_POINTS = ((0.0, 0.0), (0.05, 0.06), (-0.05, 0.06), (0.05, -0.06), (-0.05, -0.06))
 """Patch (x, y) of the default chest where the trajectory presses (5 mm deep)."""

@@ -28,7 +28,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from services.bench.teleop import fitted_model, loop_windows
-from services.demo.cli import default_patient
+from services.cli.demo import default_patient
 from services.demo.stack import SiteProcesses
 from services.site.zenoh_config import free_loopback_port
 from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial
@@ -66,7 +66,7 @@ def live_with_gui(
     subject: Path, model: Path, run_dir: Path, seconds: float
 ) -> tuple[float, bool, int] | None:
     """The live follower's miss %, whether Chromium showed the GUI, and the cycles counted."""
-    if importlib.util.find_spec("services.gui.cli") is None:
+    if importlib.util.find_spec("services.cli.gui") is None:
         return None
     from services.gui.headless_browser import available, gui_in_chromium
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import psutil
 
 from services.bench.machine_floor import reference_loop_misses
-from services.demo.cli import default_patient
+from services.cli.demo import default_patient
 from services.demo.stack import SiteProcesses, pleura_command
 
 SESSION = "bench-teleop"

@@ -122,7 +122,7 @@ def chest_phantom_scene() -> GroundTruthScene:
     """The analytic chest the bench's follower presses on, with horizontal phantom ribs under
     it, 30 mm apart, so that intercostal spaces lie at the pressing points (patch y = 0 and
     ±60 mm)."""
-    from services.follower.patient_surface import default_chest_surface
+    from services.follower.simulation.patient_surface import default_chest_surface
     from services.ultrasound.phantom import ribbed_phantom
 
     chest = default_chest_surface()

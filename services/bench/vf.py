@@ -6,9 +6,9 @@ fitted once by the anatomy site and kept in runs/subjects/default/fitted_model.n
 trajectory starts at the right ICS2 exam point, presses the probe 0-6 mm into the skin and
 sweeps it down across rib 3 to the right ICS4 point and back, the orientation reference
 wobbling ±0.6 rad out of the skin frame, so both QPs are active much of the time. The same
-is reported on the synthetic chest (`services.vf.synthetic_anatomy`, 57 600 triangles),
-whose tubes are re-tessellated to about 1 M triangles for the mesh-size row. Timings are
-wall-clock per `step()` call (perf_counter_ns), after a warm-up, GC off, on whatever
+is reported on the synthetic chest (`services.anatomy.synthetic.synthetic_anatomy`, 57 600
+triangles), whose tubes are re-tessellated to about 1 M triangles for the mesh-size row.
+Timings are wall-clock per `step()` call (perf_counter_ns), after a warm-up, GC off, on whatever
 machine runs it.
 """
 
@@ -25,11 +25,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 import schemas
+from services.anatomy.synthetic.synthetic_anatomy import chest_height, synthetic_model
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS
 from services.vf.rotations import frame_from_zx, mat_to_quat, so3_exp
-from services.vf.synthetic_anatomy import chest_height, synthetic_model
 from services.vf.virtual_fixtures import VirtualFixtures
 
 
@@ -139,9 +139,9 @@ def _swap_timing(geom: FixtureGeometry, params: VFParams, traj: list) -> dict[st
 
 def default_patient_model() -> schemas.AnatomyModel:
     """The fitted default patient (synthesised and fitted on first use, then kept)."""
-    from services.anatomy.model_io import load_model
+    from services.anatomy.service.model_io import load_model
     from services.bench.teleop import fitted_model
-    from services.demo.cli import default_patient
+    from services.cli.demo import default_patient
 
     return load_model(fitted_model(default_patient(Path("runs"))))
 

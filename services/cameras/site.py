@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from schemas import CameraFrame, FollowerState
-from services.cameras.jpeg import encode_jpeg
+from schemas.jpeg import encode_jpeg
 from services.cameras.scene_renderer import SceneRenderer
 from services.cameras.viewpoints import TripodView, intrinsics, quaternion_wxyz
 from services.site.qos import StreamKind

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.anatomy.exam_points import EXAM_SPACES, exam_point_name
+from services.anatomy.ribs.exam_points import EXAM_SPACES, exam_point_name
 
 EXAM_POINTS: tuple[str, ...] = tuple(exam_point_name(side, space) for side, space in EXAM_SPACES)
 SHORT_NAMES = {

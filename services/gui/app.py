@@ -12,7 +12,7 @@ import time
 import numpy as np
 import viser
 
-from services.cameras.jpeg import decode_image
+from schemas.jpeg import decode_image
 from services.exam.points import SHORT_NAMES
 from services.gui import colours
 from services.gui.anatomy_scene import anatomy_nodes

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from services.follower.rotations import quat_conjugate as conjugate  # one product for both sites
-from services.follower.rotations import quat_multiply as multiply
+from services.geometry.quaternions import quat_conjugate as conjugate  # one product for both sites
+from services.geometry.quaternions import quat_multiply as multiply
 
 Quat = tuple[float, float, float, float]
 Vec = tuple[float, float, float]

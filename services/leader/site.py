@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from schemas import FollowerState, LeaderCommand, UltrasoundFrame, VFStatus
-from services.exam.runner import ExamRunner
 from services.leader.device import FollowerObserver, LeaderDevice
+from services.leader.exam_runner import ExamRunner
 from services.leader.force_rendering import ForceRenderer
 from services.site.phase_lock import PhaseLock
 from services.site.qos import StreamKind

@@ -5,7 +5,7 @@ sampled peak, and a single-cycle spike at a rib may land on a sample or not. The
 holds every follower state: here each point's span (from its exam.point_started event to
 the next point's, or to the end of the exam) gets its impact peak (the largest |F| on any
 axis in one cycle) and its quasi-static peak (the 50 ms mean, as the follower's force limit
-is judged; services/follower/contact_force.py). A point seen in several exams of one
+is judged; services/exam/contact_force.py). A point seen in several exams of one
 recording gets the newest exam's.
 
 Times: on the lockstep clock the senders' stamps (`publish_time`), simulated time for every
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import ormsgpack
 
-from services.follower.contact_force import impact_peak, quasi_static_peak
+from services.exam.contact_force import impact_peak, quasi_static_peak
 from services.recorder.recovery import read_messages
 
 _ENDS = ("exam.finished", "exam.aborted", "exam.started")

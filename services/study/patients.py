@@ -25,7 +25,7 @@ def synthesised(name: str, root: Path) -> Path:
     """The patient's folder, synthesised (and placed within the robot's reach) if new."""
     folder = Path(root) / "subjects" / name
     if name == "default":
-        from services.demo.cli import default_patient
+        from services.cli.demo import default_patient
 
         return default_patient(Path(root))
     if (folder / "captures" / "captures.json").exists():
@@ -77,7 +77,7 @@ def served_model(model: Path, out: Path, rib_offset_mm: float, lam: float | None
     """The fitted model, or a copy with the model-error knobs applied (written to `out`)."""
     if not rib_offset_mm and lam is None:
         return Path(model)
-    from services.anatomy.model_io import load_model, save_model
+    from services.anatomy.service.model_io import load_model, save_model
     from services.study.model_error import apply_model_error
 
     return save_model(apply_model_error(load_model(model), rib_offset_mm, lam), out)

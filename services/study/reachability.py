@@ -54,7 +54,7 @@ def reach_miss_mm(
 def exam_point_reach(subject_dir: Path, robot=None) -> dict[str, float]:
     """name -> reach miss (mm) of each true exam point of the patient in `subject_dir`."""
     if robot is None:
-        from services.follower.robot_model import RobotModel
+        from services.follower.control.robot_model import RobotModel
 
         robot = RobotModel()
     folder = subject_dir / "ground_truth"

@@ -15,36 +15,36 @@ TEST_FIT_SCALE = 0.6
 @pytest.fixture(scope="session")
 def body_model():
     torch.set_num_threads(2)
-    from services.anatomy.anny_body_model import load_anny_body_model
+    from services.anatomy.fit.anny_body_model import load_anny_body_model
 
     return load_anny_body_model()
 
 
 @pytest.fixture(scope="session")
 def subject(body_model):
-    from services.anatomy.synthetic_subject import sample_subject
+    from services.anatomy.synthetic.synthetic_subject import sample_subject
 
     return sample_subject(body_model, "test", TEST_SEED)
 
 
 @pytest.fixture(scope="session")
 def capture(subject):
-    from services.anatomy.virtual_capture import capture_subject
+    from services.anatomy.synthetic.virtual_capture import capture_subject
 
     return capture_subject(subject.skin_vertices, subject.skin_faces, TEST_SEED)
 
 
 @pytest.fixture(scope="session")
 def scan(capture):
-    from services.anatomy.scan_preparation import prepare_scan
+    from services.anatomy.capture.scan_preparation import prepare_scan
 
     return prepare_scan(capture.captures)
 
 
 @pytest.fixture(scope="session")
 def fitted(body_model, capture):
-    from services.anatomy.body_fit import FitConfig
-    from services.anatomy.fit_pipeline import fit_anatomy
+    from services.anatomy.fit.body_fit import FitConfig
+    from services.anatomy.fit.fit_pipeline import fit_anatomy
 
     return fit_anatomy(
         capture.captures,

@@ -6,10 +6,10 @@ import numpy as np
 import torch
 
 from schemas.anatomy_model import AnatomyModel
-from services.anatomy.chamfer import nearest_dense, nearest_kdtree
-from services.anatomy.fit_evaluation import evaluate_fit
-from services.anatomy.intercostal_gap import REQUIRED_GAP_M
-from services.anatomy.model_builder import exam_point_gaps
+from services.anatomy.fit.chamfer import nearest_dense, nearest_kdtree
+from services.anatomy.fit.fit_evaluation import evaluate_fit
+from services.anatomy.ribs.intercostal_gap import REQUIRED_GAP_M
+from services.anatomy.ribs.model_builder import exam_point_gaps
 
 
 def test_each_stage_lowers_the_chamfer_distance(fitted):
@@ -64,7 +64,7 @@ def test_model_is_a_valid_wire_message_in_the_robot_base_frame(fitted):
     ]
     assert {"total_s", "body_fit_s", "scan_s"} <= set(model.timings_s)
     # the chest faces the robot: in front of it, where the room puts the patient
-    from services.anatomy.patient_placement import CHEST_X_M
+    from services.anatomy.synthetic.patient_placement import CHEST_X_M
 
     for point in model.exam_points:
         assert CHEST_X_M - 0.15 < point.position[0] < CHEST_X_M + 0.15

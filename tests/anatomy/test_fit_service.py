@@ -21,8 +21,8 @@ from schemas import (
     decode,
     encode,
 )
-from services.anatomy.fit_service import FitService
-from services.anatomy.site import AnatomySite
+from services.anatomy.service.anatomy_site import AnatomySite
+from services.anatomy.service.fit_service import FitService
 from services.site.site import Site
 
 
@@ -34,8 +34,8 @@ def _ask(site: Site, payload: bytes) -> FitReply:
 
 @pytest.fixture
 def service(hub_and_peer, body_model):
-    from services.anatomy.body_fit import FitConfig
-    from services.anatomy.fit_pipeline import fit_anatomy
+    from services.anatomy.fit.body_fit import FitConfig
+    from services.anatomy.fit.fit_pipeline import fit_anatomy
 
     def small_fit(captures, subject_id, scan, progress):
         config = FitConfig(iteration_scale=0.2, progress=False)

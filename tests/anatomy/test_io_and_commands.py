@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.anatomy import commands
-from services.anatomy.capture_io import load_captures, save_captures
-from services.anatomy.model_io import load_model, save_model
+from services.anatomy.capture.capture_io import load_captures, save_captures
+from services.anatomy.service import commands
+from services.anatomy.service.model_io import load_model, save_model
 
 
 def test_capture_folder_round_trip(capture, tmp_path):
@@ -46,7 +46,7 @@ def test_synth_fit_show(tmp_path, body_model):
 
 
 def test_default_patient_is_deterministic(body_model):
-    from services.anatomy.default_patient import default_subject
+    from services.anatomy.synthetic.default_patient import default_subject
 
     a = default_subject(body_model)
     b = default_subject(body_model)

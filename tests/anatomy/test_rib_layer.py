@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 
-from services.anatomy.exam_points import mid_clavicular_cut
-from services.anatomy.rib_cage import SIDES
-from services.anatomy.rib_tubes import MAX_CHORD_ERROR_M, TUBE_LAMBDA
+from services.anatomy.ribs.exam_points import mid_clavicular_cut
+from services.anatomy.ribs.rib_cage import SIDES
+from services.anatomy.ribs.rib_tubes import MAX_CHORD_ERROR_M, TUBE_LAMBDA
 
 
 def test_rib_cage_has_12_ribs_inside_the_skin(subject):
@@ -32,7 +32,7 @@ def test_rib_cage_has_12_ribs_inside_the_skin(subject):
 def test_anterior_intercostal_spaces_in_anatomical_range(body_model):
     import torch
 
-    from services.anatomy.anatomy_geometry import build_anatomy_geometry
+    from services.anatomy.ribs.anatomy_geometry import build_anatomy_geometry
 
     with torch.no_grad():
         out = body_model.forward(body_model.default_parameters())

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.anatomy.cloud_merge import merge_clouds
-from services.anatomy.depth_projection import capture_points
-from services.anatomy.rotation_vectors import matrix_to_rotvec_np, rotvec_to_matrix_np
-from services.anatomy.scan_preparation import BadCaptures, person_cloud, prepare_scan
-from services.anatomy.segmentation import GeometricPersonSegmenter, NoPersonFound
+from services.anatomy.capture.cloud_merge import merge_clouds
+from services.anatomy.capture.depth_projection import capture_points
+from services.anatomy.capture.scan_preparation import BadCaptures, person_cloud, prepare_scan
+from services.anatomy.capture.segmentation import GeometricPersonSegmenter, NoPersonFound
+from services.anatomy.fit.rotation_vectors import matrix_to_rotvec_np, rotvec_to_matrix_np
 
 
 def test_segmentation_keeps_the_person_and_drops_the_background(capture):

@@ -12,7 +12,7 @@ import numpy as np
 from pleura_testing import wait_for
 
 from schemas import CameraFrame, FollowerState
-from services.cameras.jpeg import decode_image
+from schemas.jpeg import decode_image
 from services.site.site import Site
 
 POSE = {"position": (0.85, 0.0, 0.4), "orientation": (0.0, 0.7071068, 0.0, 0.7071068)}
@@ -77,7 +77,7 @@ def test_frames_of_a_moving_arm_differ() -> None:
     os.environ.setdefault("MUJOCO_GL", "osmesa")
     from services.cameras.scene_renderer import SceneRenderer
     from services.cameras.viewpoints import tripod_views
-    from services.follower.site import build_simulated_arm
+    from services.follower.site.follower_site import build_simulated_arm
 
     arm = build_simulated_arm()
     views = tripod_views(arm.scene.skin.center, arm.scene.skin.outward_normal)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.cameras.jpeg import decode_image, encode_jpeg
+from schemas.jpeg import decode_image, encode_jpeg
 from services.cameras.viewpoints import intrinsics, quaternion_wxyz, tripod_views
 
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.follower.mujoco_scene import build_scene
-from services.follower.patient_surface import default_chest_surface
-from services.follower.robot_model import RobotModel
-from services.follower.sim_robot import SimRobot
-from services.follower.workspace import HOME_JOINT_GUESS, HOME_POSITION, PROBE_FACING_PATIENT
+from services.follower.control.robot_model import RobotModel
+from services.follower.core.workspace import HOME_JOINT_GUESS, HOME_POSITION, PROBE_FACING_PATIENT
+from services.follower.simulation.mujoco_scene import build_scene
+from services.follower.simulation.patient_surface import default_chest_surface
+from services.follower.simulation.sim_robot import SimRobot
 
 SKIN = default_chest_surface()
 CHEST_POINT = (0.0, 0.0)

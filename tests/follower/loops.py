@@ -7,10 +7,10 @@ from collections.abc import Callable
 import numpy as np
 
 from schemas import LeaderCommand
-from services.follower.impedance_controller import CartesianImpedanceController
-from services.follower.robot_model import RobotModel
-from services.follower.sim_robot import SimRobot
-from services.follower.wrench_estimator import MomentumObserver
+from services.follower.control.impedance_controller import CartesianImpedanceController
+from services.follower.control.robot_model import RobotModel
+from services.follower.control.wrench_estimator import MomentumObserver
+from services.follower.simulation.sim_robot import SimRobot
 
 
 def run_impedance(

@@ -14,12 +14,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from services.follower.follower_core import FollowerCore, FollowerCoreConfig
-from services.follower.reference_validation import ReferenceLimits
-from services.follower.rotations import matrix_to_quat
-from services.follower.safety_gate import SafetyConfig
-from services.follower.sim_robot import SimRobot
-from services.follower.workspace import WorkspaceBox
+from services.follower.core.follower_core import FollowerCore, FollowerCoreConfig
+from services.follower.core.reference_validation import ReferenceLimits
+from services.follower.core.safety_gate import SafetyConfig
+from services.follower.core.workspace import WorkspaceBox
+from services.follower.simulation.sim_robot import SimRobot
+from services.geometry.quaternions import matrix_to_quat
 
 from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
 from .loops import ScriptedLeader, moving_average

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.follower.connection_quality import (
+from services.follower.core.connection_quality import (
     ConnectionQualityConfig,
     ConnectionQualityMonitor,
     at_least,

@@ -9,13 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.follower.impedance_controller import (
+from services.follower.control.impedance_controller import (
     CartesianImpedanceController,
     ImpedanceParameters,
 )
-from services.follower.mujoco_scene import TissueParameters
-from services.follower.sim_robot import SimRobot
-from services.follower.wrench_estimator import MomentumObserver
+from services.follower.control.wrench_estimator import MomentumObserver
+from services.follower.simulation.mujoco_scene import TissueParameters
+from services.follower.simulation.sim_robot import SimRobot
 
 from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
 from .loops import moving_average, run_impedance

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 
 from schemas import FollowerState
-from services.follower.approach_limiter import ApproachLimiter, ApproachLimits
-from services.follower.follower_core import FollowerCore
-from services.follower.robot_interface import RobotInterface, RobotState
-from services.follower.rotations import (
+from services.follower.core.approach_limiter import ApproachLimiter, ApproachLimits
+from services.follower.core.follower_core import FollowerCore
+from services.follower.core.robot_interface import RobotInterface, RobotState
+from services.follower.simulation.sim_robot import SimRobot
+from services.geometry.quaternions import (
     matrix_to_quat,
     quat_angle,
     quat_step_toward,
     quat_to_matrix,
 )
-from services.follower.sim_robot import SimRobot
 
 from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
 from .loops import ScriptedLeader
@@ -143,7 +143,7 @@ def test_quaternion_helpers_round_trip_and_step():
 def test_fixture_slot_passes_time_and_its_output_reaches_the_controller(scene, model, q_touch):
     from types import SimpleNamespace
 
-    from services.follower.fixture_slot import FixtureSlot
+    from services.follower.core.fixture_slot import FixtureSlot
 
     class PullBack:
         """Stands in for services.vf.VirtualFixtures: pulls the reference 3 mm back."""

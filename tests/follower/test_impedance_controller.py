@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh
 
-from services.follower.impedance_controller import (
+from services.follower.control.impedance_controller import (
     CartesianImpedanceController,
     ImpedanceParameters,
     double_diagonalisation_damping,
     orientation_error,
 )
-from services.follower.rotations import quat_to_matrix
+from services.geometry.quaternions import quat_to_matrix
 
 
 @pytest.fixture

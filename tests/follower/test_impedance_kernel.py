@@ -8,14 +8,14 @@ import pinocchio as pin
 import pytest
 from scipy.linalg import lapack
 
-from services.follower import impedance_kernel
-from services.follower.impedance_controller import (
+from services.follower.control import impedance_kernel
+from services.follower.control.impedance_controller import (
     CartesianImpedanceController,
     ImpedanceParameters,
 )
-from services.follower.robot_model import RobotDynamics, RobotModel
-from services.follower.rotations import quat_to_matrix
-from services.follower.wrench_estimator import MomentumObserver
+from services.follower.control.robot_model import RobotDynamics, RobotModel
+from services.follower.control.wrench_estimator import MomentumObserver
+from services.geometry.quaternions import quat_to_matrix
 
 RTOL = 1e-9
 
@@ -200,7 +200,7 @@ def test_observer_matches_numpy(model: RobotModel, states):
 def test_one_compiled_specialisation_per_kernel(model: RobotModel, sim):
     """Every caller reaches the kernels with the types of the warm-up: nothing compiles in
     the 1 kHz loop."""
-    from services.follower.follower_core import FollowerCore
+    from services.follower.core.follower_core import FollowerCore
 
     core = FollowerCore(sim, model)
     for k in range(5):

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from services.follower.mujoco_scene import build_scene
-from services.follower.patient_surface import (
+from services.follower.simulation.mujoco_scene import build_scene
+from services.follower.simulation.patient_surface import (
     FACING_ROBOT_ROTATION,
     ChestShape,
     chest_mesh,

@@ -9,9 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from services.follower.mujoco_scene import SceneOptions, build_scene
-from services.follower.robot_description import URDF_PATH, generate_urdf
-from services.follower.robot_model import RobotModel
+from services.follower.control.robot_model import RobotModel
+from services.follower.simulation.mujoco_scene import SceneOptions, build_scene
+from services.follower.simulation.robot_description import URDF_PATH, generate_urdf
 
 REL_TOL = 1e-6
 
@@ -138,7 +138,7 @@ def test_compute_is_fast_enough_for_1khz(model: RobotModel, q_home: np.ndarray):
 def test_the_four_lus_points_of_the_default_chest_are_reachable(model, q_home, patch_xy):
     """Mid-clavicular line (±9 cm), 4th and 2nd intercostal heights (0 and +9 cm): the
     probe along the skin normal, within the joint limits with margin."""
-    from services.follower.patient_surface import default_chest_surface
+    from services.follower.simulation.patient_surface import default_chest_surface
 
     skin = default_chest_surface()
     point = skin.surface_point(*patch_xy)

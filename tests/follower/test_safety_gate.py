@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from services.follower.reference_validation import (
+from services.follower.core.reference_validation import (
     ReferenceLimits,
     ReferenceValidator,
     validate_reference,
 )
-from services.follower.rotations import quat_to_matrix
-from services.follower.safety_gate import SafetyConfig, SafetyGate
-from services.follower.workspace import WorkspaceBox
+from services.follower.core.safety_gate import SafetyConfig, SafetyGate
+from services.follower.core.workspace import WorkspaceBox
+from services.geometry.quaternions import quat_to_matrix
 
 from .loops import ScriptedLeader as Leader
 

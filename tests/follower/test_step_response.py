@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from services.follower.impedance_controller import (
+from services.follower.control.impedance_controller import (
     CartesianImpedanceController,
     double_diagonalisation_damping,
     modal_frequencies,
 )
-from services.follower.sim_robot import SimRobot
-from services.follower.workspace import PROBE_FACING_PATIENT
+from services.follower.core.workspace import PROBE_FACING_PATIENT
+from services.follower.simulation.sim_robot import SimRobot
 
 from .loops import run_impedance
 

@@ -24,7 +24,7 @@ def test_fixture_worker_leaves_the_loops_real_time_class() -> None:
         "    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))\n"
         "except PermissionError:\n"
         "    print('no-permission'); raise SystemExit\n"
-        "from services.follower.fixture_slot import _background_priority\n"
+        "from services.follower.core.fixture_slot import _background_priority\n"
         "_background_priority()\n"
         "print(os.sched_getscheduler(0) == os.SCHED_OTHER, os.nice(0))\n"
     )
@@ -42,7 +42,7 @@ def test_recorder_runs_below_the_sites_real_time_priority() -> None:
 
 
 def test_ultrasound_is_real_time_only_on_the_lockstep_clock() -> None:
-    from services.ultrasound.cli import rt_priority
+    from services.cli.ultrasound import rt_priority
 
     parser = build_parser()
     live = parser.parse_args(["us", "--session", "s"])

@@ -10,12 +10,12 @@ import numpy as np
 from pleura_testing import wait_for
 
 from schemas import AnatomyModel, ExamEvent, FollowerState, VFStatus, VFSwitch, encode
-from services.follower.fixture_slot import FixtureSlot
-from services.follower.site import FollowerSite, build_simulated_arm
+from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
+from services.follower.core.fixture_slot import FixtureSlot
+from services.follower.site.follower_site import FollowerSite, build_simulated_arm
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
 from services.site.site import Site
-from services.vf.synthetic_anatomy import synthetic_model
 
 # The synthetic chest (x lateral, y to the head, z out of the body) stood up in front of the
 # robot: out of the body = −x of the base, head = +z, the patient's left (+x) = −y.

@@ -12,7 +12,7 @@ import numpy as np
 from pleura_testing import wait_for
 
 from schemas import EStop, ExamEvent, FollowerState
-from services.follower.site import FollowerSite, build_simulated_arm
+from services.follower.site.follower_site import FollowerSite, build_simulated_arm
 from services.leader.scripted_device import FigureEightDevice
 from services.leader.site import LeaderSite
 from services.site.site import Site

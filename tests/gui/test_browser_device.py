@@ -97,7 +97,7 @@ def test_a_person_runs_the_exam_protocol_with_the_browser_device(hub_and_peer) -
 
     from pleura_testing import wait_for
 
-    from services.leader.cli import _device_and_exam, register
+    from services.cli.leader import _device_and_exam, register
     from services.site.site import Site
 
     parser = argparse.ArgumentParser()

@@ -10,7 +10,7 @@ import pytest
 from pleura_testing import free_port, wait_for
 
 import schemas as s
-from services.cameras.jpeg import encode_jpeg
+from schemas.jpeg import encode_jpeg
 from services.gui.app import GuiApp
 from services.gui.feed import GuiFeed, Snapshot
 from services.site.site import Site

@@ -17,7 +17,7 @@ import pytest
 from pleura_testing import wait_for
 
 from schemas import LatencyRule, LeaderCommand, NetworkSettings
-from services.site import cli as net_cli
+from services.cli import net as net_cli
 from services.site.network_control import (
     NetworkControlError,
     get_network_settings,

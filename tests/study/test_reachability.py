@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from services.follower.robot_model import RobotModel
+from services.follower.control.robot_model import RobotModel
 from services.study.reachability import exam_point_reach, out_of_reach
 from services.study.report_text import reach_lines
 

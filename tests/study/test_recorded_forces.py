@@ -10,7 +10,7 @@ import pytest
 
 from schemas import ExamEvent, encode, encoding_for
 from schemas.examples import examples
-from services.follower.contact_force import impact_peak, quasi_static_peak
+from services.exam.contact_force import impact_peak, quasi_static_peak
 from services.recorder.mcap_sink import McapSink
 from services.recorder.point_forces import read_point_forces
 from services.study.recorded_forces import fill_recorded_forces

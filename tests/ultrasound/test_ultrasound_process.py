@@ -43,7 +43,7 @@ def test_the_us_process_publishes_frames_of_the_follower_pose(hub_and_peer, pose
         feeder = threading.Thread(target=publish, daemon=True)
         feeder.start()
         us = subprocess.Popen(
-            [sys.executable, "-m", "services.ultrasound.cli", "us", "--phantom",
+            [sys.executable, "-m", "services.cli.ultrasound", "us", "--phantom",
              "--session", "usproc", "--connect", endpoint],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         )  # fmt: skip

@@ -15,11 +15,11 @@ from hypothesis import strategies as st
 from vf_tube_cases import make_fixture, random_tube, tube_signed_distance
 
 import schemas
+from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
 from services.vf.cues import cue_wrench, vibrotactile_force
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import SOLVERS, make_solver
-from services.vf.synthetic_anatomy import synthetic_model
 from services.vf.triangle_index import TriangleIndex
 from services.vf.tube_interior import TubeInterior
 from services.vf.tube_topology import V0, V1, TubeTopology
@@ -316,7 +316,7 @@ def test_failed_solve_holds_the_last_constrained_pose_and_is_counted(geometry, m
 
 
 def test_follower_cli_offers_every_solver_default_first() -> None:
-    from services.follower.cli import VF_SOLVERS
+    from services.cli.follower import VF_SOLVERS
     from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS
 
     assert set(VF_SOLVERS) == set(SOLVERS) and VF_SOLVERS[0] == DEFAULT_SOLVER

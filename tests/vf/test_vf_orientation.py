@@ -9,6 +9,7 @@ import numpy as np
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
+from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
 from services.vf.ideal_frame import IdealFrame
 from services.vf.orientation_fixture import OrientationFixture, cone_rows, cone_values
 from services.vf.qp_solver import make_solver
@@ -22,7 +23,6 @@ from services.vf.rotations import (
     so3_log,
 )
 from services.vf.skin_neighbourhood import SkinNeighbourhood
-from services.vf.synthetic_anatomy import synthetic_model
 
 SETTINGS = settings(
     max_examples=15,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.vf.plot_fixtures import plot_fixtures
-from services.vf.synthetic_anatomy import synthetic_model
+from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
+from services.recorder.fixture_plot import plot_fixtures
 from services.vf.virtual_fixtures import VirtualFixtures
 
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.anatomy.synthetic.synthetic_anatomy import tube_mesh
 from services.vf.params import VFParams
 from services.vf.position_fixture import PositionFixture
 from services.vf.qp_solver import make_solver
-from services.vf.synthetic_anatomy import tube_mesh
 from services.vf.triangle_index import TriangleIndex
 from services.vf.tube_interior import TubeInterior
 from services.vf.tube_topology import V0, V1, TubeTopology

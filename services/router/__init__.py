@@ -1,1 +1,0 @@
-"""A Zenoh router for multi-machine set-ups."""
