@@ -45,6 +45,7 @@ demo: kernels
 
 test: kernels
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports
 	PLEURA_VALIDATE_SEND=1 $(BIN)/pytest -q
 
 bench: kernels
@@ -54,6 +55,7 @@ bench: kernels
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache

@@ -20,7 +20,8 @@ import numpy as np
 from services.bench.follower_cycle import measure_cycle, press_trajectory
 from services.bench.machine_floor import reference_loop_misses
 from services.exam.contact_force import impact_peak, quasi_static_peak
-from services.follower.site.follower_site import FollowerSite, build_simulated_arm
+from services.follower.simulation.simulated_arm import build_simulated_arm
+from services.follower.site.follower_site import FollowerSite
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
 from services.site.site import Site

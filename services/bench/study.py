@@ -27,8 +27,8 @@ import time
 from contextlib import ExitStack
 from pathlib import Path
 
-from services.bench.teleop import fitted_model, loop_windows
-from services.cli.demo import default_patient
+from services.bench.teleop import loop_windows
+from services.demo.default_patient import default_patient, fitted_model
 from services.demo.stack import SiteProcesses
 from services.site.zenoh_config import free_loopback_port
 from services.study.trial_run import LOCKSTEP_LOOKAHEAD, LOCKSTEP_QUANTUM, run_trial

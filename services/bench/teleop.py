@@ -25,36 +25,13 @@ from pathlib import Path
 import psutil
 
 from services.bench.machine_floor import reference_loop_misses
-from services.cli.demo import default_patient
-from services.demo.stack import SiteProcesses, pleura_command
+from services.demo.default_patient import default_patient, fitted_model
+from services.demo.stack import SiteProcesses
 
 SESSION = "bench-teleop"
 _LEADER = re.compile(
     r"leader: (\d+) cycles, ([\d.]+) % deadline misses, RTT p50 (\d+) µs p99 (\d+) µs"
 )
-
-
-def fitted_model(subject: Path) -> Path:
-    """The default patient's fitted model, fitted once and kept beside it."""
-    model = subject / "fitted_model.npz"
-    if not model.exists():
-        print("  fitting the default patient once (kept in fitted_model.npz) ...", flush=True)
-        subprocess.run(
-            pleura_command(
-                "anatomy",
-                "fit",
-                "--input",
-                str(subject / "captures"),
-                "-o",
-                str(model),
-                "--subject",
-                "default",
-            ),
-            check=True,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-    return model
 
 
 def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:

@@ -140,8 +140,7 @@ def _swap_timing(geom: FixtureGeometry, params: VFParams, traj: list) -> dict[st
 def default_patient_model() -> schemas.AnatomyModel:
     """The fitted default patient (synthesised and fitted on first use, then kept)."""
     from services.anatomy.service.model_io import load_model
-    from services.bench.teleop import fitted_model
-    from services.cli.demo import default_patient
+    from services.demo.default_patient import default_patient, fitted_model
 
     return load_model(fitted_model(default_patient(Path("runs"))))
 

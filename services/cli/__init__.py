@@ -1,7 +1,8 @@
 """The `pleura` command: one verb per site or tool, each a long-running process or a report.
 
-Each service registers its own verbs (`register(subparsers)` in its `cli.py`), so this file
-only assembles them; the heavy imports happen when a verb runs, not when the CLI starts.
+The application tier's entry point. Each verb module here (`services/cli/<verb>.py`) parses
+its arguments and calls the site or library that does the work; nothing imports a verb
+module. The heavy imports happen when a verb runs, not when the CLI starts.
 """
 
 from __future__ import annotations
@@ -59,6 +60,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pleura {args.verb}: error: {exc}", file=sys.stderr)
         return 2
 
-
-if __name__ == "__main__":
-    sys.exit(main())

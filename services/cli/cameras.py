@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from services.cameras.scene_renderer import SceneRenderer
     from services.cameras.site import CameraSite
     from services.cameras.viewpoints import tripod_views
-    from services.follower.site.follower_site import build_simulated_arm, load_skin
+    from services.follower.simulation.simulated_arm import build_simulated_arm, load_skin
     from services.site.process import on_stop_signal
     from services.site.site import Site
 

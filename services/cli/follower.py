@@ -108,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
     from services.follower.core.fixture_slot import FixtureSlot
     from services.follower.core.follower_core import FollowerCoreConfig
     from services.follower.core.safety_gate import SafetyConfig
-    from services.follower.site.follower_site import FollowerSite, build_simulated_arm
+    from services.follower.simulation.simulated_arm import build_simulated_arm
+    from services.follower.site.follower_site import FollowerSite
     from services.site.process import on_stop_signal
     from services.site.site import Site
 
@@ -144,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
             "vf_solver": args.vf_solver,
         },
     )
-    from services.follower.site.follower_site import load_skin
+    from services.follower.simulation.simulated_arm import load_skin
 
     arm = build_simulated_arm(load_skin(args.skin) if args.skin is not None else None)
     with site:

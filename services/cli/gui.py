@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from services.gui.launcher import gui_address
 from services.site.site_options import add_site_arguments, transport_from_args
 
 DEFAULT_PORT = 8080
@@ -69,8 +70,3 @@ def run(args: argparse.Namespace) -> int:
 
 def vars_of(args: argparse.Namespace) -> dict:
     return {"port": args.port, "rate_hz": args.rate, "budget_s": args.budget}
-
-
-def gui_address(host: str, port: int) -> str:
-    shown = "localhost" if host in ("0.0.0.0", "::", "") else host
-    return f"http://{shown}:{port}"

@@ -125,8 +125,7 @@ def _start_gui(args: argparse.Namespace):
     """The web GUI as a child process (never a thread of this 1 kHz site)."""
     if not (args.gui if args.gui is not None else args.device == "browser"):
         return None
-    from services.cli.gui import gui_address
-    from services.gui.launcher import GuiProcess, gui_command
+    from services.gui.launcher import GuiProcess, gui_address, gui_command
 
     argv = gui_command(args.session, args.gui_port, args.connect, ["--budget", str(args.budget)])
     gui = GuiProcess(argv).start()

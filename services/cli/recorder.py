@@ -47,52 +47,18 @@ def _register_plot(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_plot_fixtures(args: argparse.Namespace) -> int:
-    from services.recorder.fixture_plot import plot_fixtures
-    from services.recorder.fixture_series import read_fixture_series
+    from services.recorder.recording_figures import draw_fixtures_figure
 
-    series = read_fixture_series(args.file, args.session)
     out = args.output or args.file.with_suffix(".fixtures.png")
-    plot_fixtures(
-        series.t_s,
-        series.reference_position,
-        series.constrained_position,
-        series.reference_orientation,
-        series.constrained_orientation,
-        out,
-        position_active=series.position_active,
-        orientation_active=series.orientation_active,
-    )
-    print(f"wrote {out} ({len(series.t_s)} samples, {series.t_s[-1]:.1f} s)")
+    print(draw_fixtures_figure(args.file, out, args.session))
     return 0
 
 
 def _run_plot_path(args: argparse.Namespace) -> int:
-    from services.recorder.probe_path_plot import plot_probe_path
-    from services.recorder.probe_path_series import read_probe_path
+    from services.recorder.recording_figures import draw_probe_path_figure
 
-    series = read_probe_path(args.file, args.session)
-    true_lines = []
-    if args.subject is not None:
-        import numpy as np
-
-        folder = (
-            args.subject / "ground_truth"
-            if (args.subject / "ground_truth").is_dir()
-            else args.subject
-        )
-        with np.load(folder / "anatomy.npz") as data:
-            true_lines = [data[k] for k in data.files if k.startswith("skin_rib_")]
     out = args.output or args.file.with_suffix(".path.png")
-    plot_probe_path(
-        series.tcp_position,
-        series.in_contact,
-        out,
-        rib_centre_lines=series.rib_centre_lines,
-        true_rib_centre_lines=true_lines,
-        exam_points=series.exam_points,
-        vf_active=series.vf_active,
-    )
-    print(f"wrote {out} ({len(series.t_s)} poses, {int(series.in_contact.sum())} in contact)")
+    print(draw_probe_path_figure(args.file, out, args.subject, args.session))
     return 0
 
 

@@ -11,6 +11,12 @@ import subprocess
 import sys
 
 
+def gui_address(host: str, port: int) -> str:
+    """The address to open in a browser for a GUI served on `host`:`port`."""
+    shown = "localhost" if host in ("0.0.0.0", "::", "") else host
+    return f"http://{shown}:{port}"
+
+
 def gui_command(session: str, port: int, connect: list[str], extra: list[str] = ()) -> list[str]:
     argv = [sys.executable, "-m", "services.cli", "gui", "--session", session, "--port", str(port)]
     for endpoint in connect:

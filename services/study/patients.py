@@ -8,10 +8,10 @@ name is drawn from the paper's expert cohort (adult males, 1.75 ± 0.08 m, 81 ±
 from __future__ import annotations
 
 import json
-import subprocess
 from pathlib import Path
 
-from services.demo.stack import pleura_command
+from services.anatomy.service import commands
+from services.demo.default_patient import default_patient, fitted_model
 from services.study.design import patient_seed
 from services.study.reachability import exam_point_reach, out_of_reach
 
@@ -25,8 +25,6 @@ def synthesised(name: str, root: Path) -> Path:
     """The patient's folder, synthesised (and placed within the robot's reach) if new."""
     folder = Path(root) / "subjects" / name
     if name == "default":
-        from services.cli.demo import default_patient
-
         return default_patient(Path(root))
     if (folder / "captures" / "captures.json").exists():
         return folder
@@ -47,30 +45,11 @@ def synthesised(name: str, root: Path) -> Path:
 
 def _synth(name: str, folder: Path, closer_m: float) -> None:
     print(f"  synthesising patient {name} (seed {patient_seed(name)}) ...", flush=True)
-    subprocess.run(
-        pleura_command(
-            "anatomy", "synth", "--subject", name, "--seed", str(patient_seed(name)),
-            "-o", str(folder), "--closer", str(closer_m),
-        ),
-        check=True,
-        stdout=subprocess.DEVNULL,
-    )  # fmt: skip
+    commands.synth(name, patient_seed(name), folder, closer_m=closer_m)
 
 
 def fitted(name: str, folder: Path) -> Path:
-    model = Path(folder) / "fitted_model.npz"
-    if not model.exists():
-        print(f"  fitting patient {name} from its captures ...", flush=True)
-        subprocess.run(
-            pleura_command(
-                "anatomy", "fit", "--input", str(Path(folder) / "captures"), "-o", str(model),
-                "--subject", name,
-            ),
-            check=True,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )  # fmt: skip
-    return model
+    return fitted_model(folder, name)
 
 
 def served_model(model: Path, out: Path, rib_offset_mm: float, lam: float | None) -> Path:

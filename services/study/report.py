@@ -3,16 +3,16 @@
 Reads `study.json`, `trials.json` and `results.csv`; writes `stats.json`, `report.md` and
 `figures/`, and fills the force peaks of rows without them from the trials' MCAPs
 (recorded_forces.py). The probe-path and reference-vs-constrained figures are drawn from the first
-pair's MCAPs (`pleura plot path|fixtures`), so nothing is simulated again.
+pair's MCAPs (recorder/recording_figures.py), so nothing is simulated again; a figure that
+cannot be drawn is named in the output, not left out silently.
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
 from pathlib import Path
 
-from services.demo.stack import pleura_command
+from services.recorder.recording_figures import draw_fixtures_figure, draw_probe_path_figure
 from services.study.figures import plot_durations, plot_mechanisms
 from services.study.recorded_forces import fill_recorded_forces
 from services.study.report_text import report_markdown
@@ -62,13 +62,17 @@ def _trial_figures(results: Path, trials: list[dict], figures: Path) -> list[Pat
             continue
         name = t["trial"]["trial_id"]
         path_png, fixtures_png = figures / f"path_{name}.png", figures / f"fixtures_{name}.png"
-        plot = ["plot", "path", str(mcap), "-o", str(path_png)]
-        if t.get("subject"):
-            plot += ["--subject", t["subject"]]
-        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "check": False}
-        subprocess.run(pleura_command(*plot), **quiet)
-        subprocess.run(
-            pleura_command("plot", "fixtures", str(mcap), "-o", str(fixtures_png)), **quiet
-        )
-        out += [path_png, fixtures_png]
+        subject = Path(t["subject"]) if t.get("subject") else None
+        out += _drawn(path_png, draw_probe_path_figure, mcap, path_png, subject)
+        out += _drawn(fixtures_png, draw_fixtures_figure, mcap, fixtures_png)
     return out
+
+
+def _drawn(figure: Path, draw, *args) -> list[Path]:
+    """[figure] once drawn; [] (and the reason printed) when it cannot be."""
+    try:
+        draw(*args)
+    except (OSError, ValueError) as exc:
+        print(f"  report: {figure.name} not drawn: {exc}", flush=True)
+        return []
+    return [figure]

@@ -64,7 +64,7 @@ def test_model_is_a_valid_wire_message_in_the_robot_base_frame(fitted):
     ]
     assert {"total_s", "body_fit_s", "scan_s"} <= set(model.timings_s)
     # the chest faces the robot: in front of it, where the room puts the patient
-    from services.anatomy.synthetic.patient_placement import CHEST_X_M
+    from services.anatomy.capture.patient_placement import CHEST_X_M
 
     for point in model.exam_points:
         assert CHEST_X_M - 0.15 < point.position[0] < CHEST_X_M + 0.15

@@ -77,7 +77,7 @@ def test_frames_of_a_moving_arm_differ() -> None:
     os.environ.setdefault("MUJOCO_GL", "osmesa")
     from services.cameras.scene_renderer import SceneRenderer
     from services.cameras.viewpoints import tripod_views
-    from services.follower.site.follower_site import build_simulated_arm
+    from services.follower.simulation.simulated_arm import build_simulated_arm
 
     arm = build_simulated_arm()
     views = tripod_views(arm.scene.skin.center, arm.scene.skin.outward_normal)

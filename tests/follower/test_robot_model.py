@@ -9,9 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from services.follower.control.robot_description import URDF_PATH, generate_urdf
 from services.follower.control.robot_model import RobotModel
 from services.follower.simulation.mujoco_scene import SceneOptions, build_scene
-from services.follower.simulation.robot_description import URDF_PATH, generate_urdf
 
 REL_TOL = 1e-6
 

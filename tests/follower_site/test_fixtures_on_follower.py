@@ -12,7 +12,8 @@ from pleura_testing import wait_for
 from schemas import AnatomyModel, ExamEvent, FollowerState, VFStatus, VFSwitch, encode
 from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
 from services.follower.core.fixture_slot import FixtureSlot
-from services.follower.site.follower_site import FollowerSite, build_simulated_arm
+from services.follower.simulation.simulated_arm import build_simulated_arm
+from services.follower.site.follower_site import FollowerSite
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
 from services.site.site import Site

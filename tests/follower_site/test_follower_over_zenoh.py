@@ -12,7 +12,8 @@ import numpy as np
 from pleura_testing import wait_for
 
 from schemas import EStop, ExamEvent, FollowerState
-from services.follower.site.follower_site import FollowerSite, build_simulated_arm
+from services.follower.simulation.simulated_arm import build_simulated_arm
+from services.follower.site.follower_site import FollowerSite
 from services.leader.scripted_device import FigureEightDevice
 from services.leader.site import LeaderSite
 from services.site.site import Site

@@ -11,7 +11,8 @@ from schemas.link_statistics import LatencyRule
 from services.follower.core.connection_quality import ConnectionQualityConfig
 from services.follower.core.follower_core import FollowerCoreConfig
 from services.follower.core.safety_gate import SafetyConfig
-from services.follower.site.follower_site import FollowerSite, build_simulated_arm
+from services.follower.simulation.simulated_arm import build_simulated_arm
+from services.follower.site.follower_site import FollowerSite
 from services.leader.scripted_device import FigureEightDevice
 from services.leader.site import LeaderSite
 from services.site.lockstep import LockstepDriver, LockstepParticipant

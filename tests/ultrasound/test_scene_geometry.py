@@ -50,7 +50,7 @@ def test_the_four_exam_points_of_the_default_patient_give_valid_frames() -> None
     """At each exam point, probe normal to the skin with its lateral axis along the ribs, the
     ground truth's pleura shows through the intercostal space (the subject's own ribs, not
     the fitted model's). The patient is made as the demo makes it, when it is not there."""
-    from services.cli.demo import default_patient
+    from services.demo.default_patient import default_patient
     from services.ultrasound.ground_truth_io import load_ground_truth
     from services.ultrasound.simulator import UltrasoundSimulator
 

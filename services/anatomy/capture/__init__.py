@@ -1,1 +1,1 @@
-"""capture."""
+"""Captures to one patient scan: files, depth projection, filtering, segmentation, merge."""

@@ -15,7 +15,7 @@ import numpy as np
 import open3d as o3d
 
 from schemas.fit_request import Capture
-from services.anatomy.synthetic.patient_placement import PATIENT_WORKSPACE
+from services.anatomy.capture.patient_placement import PATIENT_WORKSPACE
 
 
 class NoPersonFound(ValueError):

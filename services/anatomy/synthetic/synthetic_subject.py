@@ -19,13 +19,13 @@ import numpy as np
 import open3d as o3d
 import torch
 
+from services.anatomy.capture.patient_placement import CHEST_X_M, FLOOR_Z_M
 from services.anatomy.fit.anny_body_model import REFERENCE_MALE_SHAPE, AnnyBodyModel
 from services.anatomy.fit.body_model import BodyParameters
 from services.anatomy.ribs.anatomy_geometry import AnatomyGeometry, build_anatomy_geometry
 from services.anatomy.ribs.anthropometry import anthropometric_measurements
 from services.anatomy.ribs.rib_cage import RibVariation
 from services.anatomy.ribs.rib_tubes import sweep_elliptic_tube
-from services.anatomy.synthetic.patient_placement import CHEST_X_M, FLOOR_Z_M
 
 COHORT_STATURE_M = (1.75, 0.08)
 COHORT_MASS_KG = (81.0, 14.0)

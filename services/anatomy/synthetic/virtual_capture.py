@@ -15,14 +15,14 @@ import numpy as np
 import open3d as o3d
 
 from schemas.fit_request import Capture
-from services.anatomy.fit.rotation_vectors import rotvec_to_matrix_np
-from services.anatomy.synthetic.patient_placement import (
+from services.anatomy.capture.patient_placement import (
     CAMERA_AZIMUTH_DEG,
     CAMERA_DISTANCE_M,
     CAMERA_HEIGHT_ABOVE_FLOOR_M,
     FLOOR_Z_M,
     WALL_X_M,
 )
+from services.anatomy.fit.rotation_vectors import rotvec_to_matrix_np
 
 WIDTH, HEIGHT = 640, 480
 FOCAL_PX = 420.0

@@ -464,20 +464,3 @@ def flange_wrench_at_tcp(
     out[3] = -tx - (ay * fz - az * fy) - (by * wz - bz * wy)
     out[4] = -ty - (az * fx - ax * fz) - (bz * wx - bx * wz)
     out[5] = -tz - (ax * fy - ay * fx) - (bx * wy - by * wx)
-
-
-def warm_up() -> None:
-    """Compile or load every kernel of this module with the types of the 1 kHz loop
-    (`python -m services.kernels` fills numba's cache with it after installing)."""
-    from services.follower.control.impedance_controller import CartesianImpedanceController
-    from services.follower.control.robot_model import RobotModel
-    from services.follower.control.wrench_estimator import MomentumObserver
-
-    model = RobotModel()  # task_space_terms
-    CartesianImpedanceController.for_model(model)  # impedance_law
-    MomentumObserver(model.n_joints)  # momentum_observer_step
-    quat_to_rotation(1.0, 0.0, 0.0, 0.0, np.empty((3, 3)))
-    zeros3 = np.zeros(3)
-    flange_wrench_at_tcp(
-        np.zeros(6), 0, 3, np.zeros(9), zeros3, zeros3, zeros3, zeros3, np.empty(6)
-    )

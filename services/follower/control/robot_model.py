@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from services.follower.control.impedance_kernel import MASS_NOT_PD, TASK_NOT_PD, task_space_terms
-from services.follower.simulation.robot_description import TCP_FRAME, URDF_PATH
+from services.follower.control.robot_description import TCP_FRAME, URDF_PATH
 
 
 @dataclass(slots=True)

@@ -1,1 +1,1 @@
-"""core."""
+"""The follower's pure core: one control cycle composed from safety, validation and fixtures."""

@@ -27,14 +27,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from services.follower.simulation.patient_surface import HeightField, default_chest_surface
-from services.follower.simulation.robot_description import (
+from services.follower.control.robot_description import (
     FACE_COLLISION,
     JOINT_NAMES,
     PROBE_BODY,
     TCP_FRAME,
     URDF_PATH,
 )
+from services.follower.simulation.patient_surface import HeightField, default_chest_surface
 
 ROBOT_GROUP = 2
 """Contype bit of the robot: robot geoms collide with the environment, not each other."""

@@ -1,1 +1,1 @@
-"""site."""
+"""The follower site on Zenoh: the 1 kHz loop that feeds commands to the core."""

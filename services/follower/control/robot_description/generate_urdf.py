@@ -1,6 +1,6 @@
 """Author `iiwa14_probe.urdf` from the public LBR iiwa 14 R820 figures (DESIGN.md).
 
-Run once (`python -m services.follower.simulation.robot_description.generate_urdf`) and commit the
+Run once (`python -m services.follower.control.robot_description.generate_urdf`) and commit the
 result; the URDF is the single source for Pinocchio and MuJoCo. Written from the published
 numbers only (joint origins, limits, link masses); centres of mass and inertias are
 plausible solid-cylinder estimates, not KUKA's data.
