@@ -62,7 +62,8 @@ def test_the_contract_holds_on_the_tree_as_it_is(tree):
         ("services.vf.planted", "import services.site.qos\n",
          "services.vf is not allowed to import services.site"),
         # a pure library drawing
-        ("services.exam.planted", "import matplotlib\n", "services.exam is not allowed to import matplotlib"),
+        ("services.exam.planted", "import matplotlib\n",
+         "services.exam is not allowed to import matplotlib"),
         # a site importing an application
         ("services.recorder.planted", "import services.demo.exam_demo\n",
          "services.recorder is not allowed to import services.demo"),
