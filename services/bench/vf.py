@@ -15,8 +15,8 @@ machine runs it.
 from __future__ import annotations
 
 import gc
-import io
 import math
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -26,6 +26,7 @@ from scipy.spatial import cKDTree
 
 import schemas
 from services.anatomy.synthetic.synthetic_anatomy import chest_height, synthetic_model
+from services.follower.site.geometry_files import read_geometry, write_geometry
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS
@@ -117,13 +118,19 @@ def _time_steps(vf: VirtualFixtures, traj: list, warmup: int = 200) -> dict[str,
 
 
 def _swap_timing(geom: FixtureGeometry, params: VFParams, traj: list) -> dict[str, float]:
-    """Cost of the swap itself (inside the loop) and of loading a shipped npz (outside)."""
-    buf = io.BytesIO()
-    geom.to_npz(buf)
-    buf.seek(0)
-    t0 = time.perf_counter()
-    other = FixtureGeometry.from_npz(buf)
-    load_s = time.perf_counter() - t0
+    """Cost of the swap itself (inside the loop) and of mapping the files a follower's
+    worker writes (in the loop's process, outside the cycle)."""
+    with tempfile.TemporaryDirectory(prefix="pleura-bench-vf-") as directory:
+        write_geometry(geom, directory)
+        t0 = time.perf_counter()
+        other = read_geometry(directory, mmap=True)
+        load_s = time.perf_counter() - t0
+        return _swaps(geom, other, params, traj, load_s)
+
+
+def _swaps(
+    geom: FixtureGeometry, other: FixtureGeometry, params: VFParams, traj: list, load_s: float
+) -> dict[str, float]:
     vf = VirtualFixtures(geom, params)
     p0, q0, _ = traj[0]
     vf.reset(p0, q0)
@@ -134,7 +141,7 @@ def _swap_timing(geom: FixtureGeometry, params: VFParams, traj: list) -> dict[st
             t0 = time.perf_counter_ns()
             vf.swap_geometry(other if i % 40 == 10 else geom)
             worst = max(worst, (time.perf_counter_ns() - t0) / 1000.0)
-    return {"swap_us": worst, "npz_load_s": load_s}
+    return {"swap_us": worst, "mapped_load_s": load_s}
 
 
 def default_patient_model() -> schemas.AnatomyModel:
@@ -187,7 +194,7 @@ def run(
         "orientation_active_fraction": per[default]["orientation_active_fraction"],
         "build_s": build_s,
         "swap_us": swap["swap_us"],
-        "npz_load_s": swap["npz_load_s"],
+        "mapped_load_s": swap["mapped_load_s"],
         "synthetic_triangles": synth.topology.n_triangles,
         "synthetic_step_us_p50": per_synth[default]["p50"],
         "synthetic_step_us_p99": per_synth[default]["p99"],

@@ -110,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from services.follower.core.safety_gate import SafetyConfig
     from services.follower.simulation.simulated_arm import build_simulated_arm
     from services.follower.site.follower_site import FollowerSite
+    from services.follower.site.geometry_files import GeometryFiles
     from services.site.process import on_stop_signal
     from services.site.site import Site
 
@@ -150,7 +151,9 @@ def run(args: argparse.Namespace) -> int:
     arm = build_simulated_arm(load_skin(args.skin) if args.skin is not None else None)
     with site:
         attach_clock(clock, site)
-        fixtures = FixtureSlot(solver=args.vf_solver, enabled=args.vf == "on")
+        fixtures = FixtureSlot(
+            solver=args.vf_solver, enabled=args.vf == "on", transfer=GeometryFiles()
+        )
         follower = FollowerSite(
             site,
             arm,

@@ -1,12 +1,12 @@
 """Virtual fixtures (paper, §Anatomical Virtual Fixtures): a pure library, no I/O, no clocks.
 
     from services.vf import VirtualFixtures, FixtureGeometry, VFParams
-    geom = FixtureGeometry.build(model)            # heavy: another process, or shipped (npz)
+    geom = FixtureGeometry.build(model)            # heavy: another process, shipped as arrays
     vf = VirtualFixtures(geom, VFParams())         # cheap: binds references
     vf.reset(position, quaternion_wxyz)
     res = vf.step(ref_position, ref_quaternion_wxyz, t_seconds)   # every cycle
     status = schemas.VFStatus(epoch=..., seq=..., send_time_ns=..., **res.status_fields())
-    vf.swap_geometry(FixtureGeometry.from_npz(path))              # new model, between cycles
+    vf.swap_geometry(FixtureGeometry.from_arrays(arrays))         # new model, between cycles
     vf.enabled = False                                            # baseline: pass-through
 
 The leader synthesises the 80 Hz cue locally with `vibrotactile_force`.

@@ -2,17 +2,18 @@
 swap.
 
 `FixtureGeometry.build(model, params)` costs from ~0.1 s (tens of thousands of triangles) to
-tens of seconds (1 M); the follower's 1 kHz loop must not pay it. Build it in another process
-(or ship it with the model) with `to_npz`/pickle, then hand it to
-`VirtualFixtures.swap_geometry`, which only rebinds references (microseconds).
+tens of seconds (1 M); the follower's 1 kHz loop must not pay it. Build it in another process,
+ship it (pickle, or `arrays()` written and memory-mapped by whoever owns the files: the
+follower site's `geometry_files`), rebuild it with `from_arrays`, then hand it to
+`VirtualFixtures.swap_geometry`, which only rebinds references (microseconds). Arrays in,
+arrays out: this module reads and writes no files.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
+from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -95,42 +96,14 @@ class FixtureGeometry:
         )
 
     # --- shipping -----------------------------------------------------------------------
-    def to_npz(self, path: str | Path | io.BytesIO) -> None:
-        out: dict[str, Any] = {"model_id": np.array(self.model_id),
-                               "lookup_radius_m": np.array(self.lookup_radius_m)}  # fmt: skip
-        for name in _PARTS:
-            part = getattr(self, name)
-            for f in dataclasses.fields(part):
-                out[f"{name}.{f.name}"] = np.asarray(getattr(part, f.name))
-        np.savez(path, **out)
-
-    def to_directory(self, directory: str | Path) -> None:
-        """One .npy per array, so a receiver can memory-map instead of copying (below)."""
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        for name, array in self._arrays().items():
-            np.save(directory / f"{name}.npy", array, allow_pickle=False)
-
-    @classmethod
-    def from_directory(cls, directory: str | Path, mmap: bool = True) -> FixtureGeometry:
-        """Load what `to_directory` wrote. With `mmap` the arrays are mapped, not read: a
-        100 MB geometry loads in milliseconds and pages in as the fixtures touch it, which is
-        what lets a 1 kHz loop's process take a new model without a stall."""
-        directory = Path(directory)
-        mode = "c" if mmap else None
-        # np.asarray: a plain ndarray view of the mapping; indexing a np.memmap builds a
-        # memmap object each time, a measured few per cent of a follower cycle. Mapped
-        # copy-on-write ("c", nothing is ever written) so the arrays are writable: to the
-        # compiled kernels a read-only array is another type, compiled at its first cycle.
-        return cls._from_arrays(
-            lambda key: np.asarray(
-                np.load(directory / f"{key}.npy", mmap_mode=mode, allow_pickle=False)
-            )
-        )
-
-    def _arrays(self) -> dict[str, np.ndarray]:
-        out: dict[str, Any] = {"model_id": np.array(self.model_id),
-                               "lookup_radius_m": np.array(self.lookup_radius_m)}  # fmt: skip
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the geometry under a flat name ("part.field", plus "model_id" and
+        "lookup_radius_m"): what a site writes to disk, maps or sends; `from_arrays` takes it
+        back. Views of the geometry's own arrays, no copies."""
+        out: dict[str, np.ndarray] = {
+            "model_id": np.array(self.model_id),
+            "lookup_radius_m": np.array(self.lookup_radius_m),
+        }
         for name in _PARTS:
             part = getattr(self, name)
             for f in dataclasses.fields(part):
@@ -138,33 +111,22 @@ class FixtureGeometry:
         return out
 
     @classmethod
-    def _from_arrays(cls, get: Any) -> FixtureGeometry:
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> FixtureGeometry:
+        """The geometry whose `arrays()` these are. Arrays are used as given (not copied),
+        so memory-mapped ones stay mapped: pass plain ndarray views (np.asarray) of
+        writable arrays, of the dtypes `arrays()` gave, or the compiled kernels see another
+        type and compile again at their first cycle."""
         parts = {}
         for name, kind in _PARTS.items():
             kw = {}
             for f in dataclasses.fields(kind):
-                kw[f.name] = _restore(get(f"{name}.{f.name}"), str(f.type))
+                kw[f.name] = _restore(arrays[f"{name}.{f.name}"], str(f.type))
             parts[name] = kind(**kw)
         return cls(
             **parts,
-            model_id=str(get("model_id")),
-            lookup_radius_m=float(get("lookup_radius_m")),
+            model_id=str(arrays["model_id"]),
+            lookup_radius_m=float(arrays["lookup_radius_m"]),
         )
-
-    @classmethod
-    def from_npz(cls, path: str | Path | io.BytesIO) -> FixtureGeometry:
-        with np.load(path) as z:
-            parts = {}
-            for name, kind in _PARTS.items():
-                kw = {}
-                for f in dataclasses.fields(kind):
-                    kw[f.name] = _restore(z[f"{name}.{f.name}"], str(f.type))
-                parts[name] = kind(**kw)
-            return cls(
-                **parts,
-                model_id=str(z["model_id"]),
-                lookup_radius_m=float(z["lookup_radius_m"]),
-            )
 
 
 def _restore(a: np.ndarray, kind: str) -> Any:

@@ -49,7 +49,7 @@ def planted(root: Path, module: str, source: str):
 def test_the_contract_holds_on_the_tree_as_it_is(tree):
     result = lint(tree)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "3 kept, 0 broken" in result.stdout
+    assert "4 kept, 0 broken" in result.stdout
 
 
 @pytest.mark.parametrize(
@@ -61,6 +61,9 @@ def test_the_contract_holds_on_the_tree_as_it_is(tree):
         # a pure library importing the transport
         ("services.vf.planted", "import services.site.qos\n",
          "services.vf is not allowed to import services.site"),
+        # the fixtures touching files
+        ("services.vf.planted", "from pathlib import Path\n",
+         "services.vf is not allowed to import pathlib"),
         # a pure library drawing
         ("services.exam.planted", "import matplotlib\n",
          "services.exam is not allowed to import matplotlib"),

@@ -14,6 +14,7 @@ from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
 from services.follower.core.fixture_slot import FixtureSlot
 from services.follower.simulation.simulated_arm import build_simulated_arm
 from services.follower.site.follower_site import FollowerSite
+from services.follower.site.geometry_files import GeometryFiles
 from services.leader.device import DeviceReading
 from services.leader.site import LeaderSite
 from services.site.site import Site
@@ -80,7 +81,7 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
     centre = rib.centre_line[len(rib.centre_line) // 3].astype(float)
     payload = encode(model)  # as it comes off the wire
     arm = build_simulated_arm()
-    slot = FixtureSlot()
+    slot = FixtureSlot(transfer=GeometryFiles())
     with Site("follower", "vfz", hub, stats_period_s=0) as fs:
         follower = FollowerSite(fs, arm, fixtures=slot, rt_priority=20)
         runner = threading.Thread(target=follower.run, daemon=True)

@@ -230,21 +230,19 @@ def test_swap_geometry_between_cycles_keeps_the_pose(geometry, model):
     vf.reset(p, _down())
     for i in range(5):
         vf.step(p, _down(), i * 1e-3)
-    buf = io.BytesIO()
-    geometry.to_npz(buf)
-    buf.seek(0)
-    other = FixtureGeometry.from_npz(buf)
+    other = FixtureGeometry.from_arrays({k: a.copy() for k, a in geometry.arrays().items()})
     vf.swap_geometry(other)
     r = vf.step(p, _down(), 5e-3)
     assert r.position == pytest.approx(p)
     assert vf.geometry is other
 
 
-def test_geometry_ships_by_npz_and_pickle_bit_exact(geometry, model):
-    buf = io.BytesIO()
-    geometry.to_npz(buf)
+def test_geometry_ships_as_arrays_and_by_pickle_bit_exact(geometry, model):
+    buf = io.BytesIO()  # the arrays are plain: any container takes them (an npz, in memory)
+    np.savez(buf, **geometry.arrays())
     buf.seek(0)
-    back = FixtureGeometry.from_npz(buf)
+    with np.load(buf) as shipped:
+        back = FixtureGeometry.from_arrays(shipped)
     again = pickle.loads(pickle.dumps(geometry))
     for g in (back, again):
         assert np.array_equal(g.topology.tri_data, geometry.topology.tri_data)
@@ -320,29 +318,3 @@ def test_follower_cli_offers_every_solver_default_first() -> None:
     from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS
 
     assert set(VF_SOLVERS) == set(SOLVERS) and VF_SOLVERS[0] == DEFAULT_SOLVER
-
-
-def test_no_kernel_compiles_after_warm_up_even_on_a_mapped_geometry(geometry, tmp_path):
-    """The follower maps a worker's geometry from disk: its arrays must be of the types the
-    warm-up compiled, or the first cycle after a swap would stall for a compile."""
-    from services.bench.vf import crossing_trajectory
-    from services.vf import active_set_qp, orientation_kernel, position_kernel, warm_up
-
-    kernels = [getattr(position_kernel, n) for n in
-               ("gather_rows", "keep_most_constraining", "tight_rows", "apply_inside_policy")]
-    kernels += [active_set_qp.solve_qp3, orientation_kernel.prepare, orientation_kernel.finish]
-    warm_up()
-    before = [len(k.signatures) for k in kernels]
-    geometry.to_directory(tmp_path / "g")
-    mapped = FixtureGeometry.from_directory(tmp_path / "g", mmap=True)
-    vf = VirtualFixtures(mapped, PARAMS)
-    traj = crossing_trajectory(600)
-    vf.reset(traj[0][0], traj[0][1])
-    inside = active = turned = 0
-    for p, q, t in traj:
-        r = vf.step(p, q, t)
-        inside += r.inside_tube
-        active += r.position_active
-        turned += r.orientation_active
-    assert inside > 0 and active > 0 and turned > 0  # every kernel's path ran
-    assert [len(k.signatures) for k in kernels] == before

@@ -2,9 +2,11 @@
 
 A new AnatomyModel's fixture geometry (topology, triangle index, interior map: seconds of
 numpy work) is built in a worker *process*, so the 1 kHz loop's interpreter never runs it; the
-loop only loads the shipped arrays and swaps them in between two cycles. Until a model
-arrives, and while the fixtures are switched off (the paper's baseline), the slot passes the
-reference through.
+loop only loads the shipped arrays and swaps them in between two cycles. How the arrays come
+back is the slot's `transfer` (a `GeometryTransfer`): the follower site's
+`geometry_files.GeometryFiles` writes them to files the loop's process memory-maps, so
+nothing large is copied in the loop's process. Until a model arrives, and while the fixtures
+are switched off (the paper's baseline), the slot passes the reference through.
 """
 
 from __future__ import annotations
@@ -13,12 +15,11 @@ import hashlib
 import logging
 import multiprocessing as mp
 import os
-import shutil
-import tempfile
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -47,33 +48,43 @@ def _background_priority() -> None:
     os.nice(10)
 
 
-def build_geometry_files(model_payload: bytes, params: VFParams, directory: str) -> str:
-    """Worker-process side: decode the model, build its fixture geometry, write it as one
-    .npy per array (the loop's process memory-maps them: nothing large crosses a pipe)."""
-    from schemas import decode
+class GeometryTransfer(Protocol):
+    """How a geometry built in the worker process reaches the loop's process."""
 
-    model = decode(model_payload, AnatomyModel)
-    geometry = FixtureGeometry.build(model, params)  # type: ignore[arg-type]
-    geometry.to_directory(directory)
-    return directory
+    build: Callable[[bytes, VFParams, Any], Any]
+    """Worker side, (model payload, params, destination) -> what `receive` takes; it is
+    sent to the worker process, so a module-level function."""
+
+    def destination(self, digest: str) -> Any:
+        """Where the worker puts one model's geometry (picklable)."""
+        ...
+
+    def receive(self, built: Any) -> FixtureGeometry:
+        """The loop's process side: the geometry from what `build` returned."""
+        ...
+
+    def close(self) -> None:
+        """Release what the transfers used."""
+        ...
 
 
 def _noop() -> None:
     return None
 
 
-def _scratch_root() -> str | None:
-    shm = "/dev/shm"
-    return shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
-
-
 class FixtureSlot:
     """Reference filter: fixtures when a model is loaded and VF is on, else pass-through."""
 
     def __init__(
-        self, params: VFParams | None = None, solver: str = DEFAULT_SOLVER, enabled: bool = True
+        self,
+        params: VFParams | None = None,
+        solver: str = DEFAULT_SOLVER,
+        enabled: bool = True,
+        transfer: GeometryTransfer | None = None,
     ) -> None:
         self.params = params or VFParams()
+        self.transfer = transfer
+        """Brings worker-built geometries back (None: only `load_geometry` loads)."""
         self.solver = solver
         self.enabled = enabled
         warm_up()  # the kernels compile now, not in the cycle that swaps the first model in
@@ -85,7 +96,6 @@ class FixtureSlot:
         self._pending: FixtureGeometry | None = None
         self._lock = threading.Lock()
         self._executor: ProcessPoolExecutor | None = None
-        self._directories: list[str] = []
         self._last_digest = ""
         self._closing = False
         self.rejected_models = 0
@@ -107,6 +117,9 @@ class FixtureSlot:
     def load_payload(self, payload: bytes) -> Future | None:
         """The same from an encoded AnatomyModel as it came off the wire: decoding and
         validating megabytes of mesh happen in the worker too. None: already loaded."""
+        transfer = self.transfer
+        if transfer is None:
+            raise RuntimeError("this FixtureSlot has no transfer for worker-built geometries")
         digest = hashlib.blake2b(payload, digest_size=16).hexdigest()  # releases the GIL
         if digest == self._last_digest:
             return None
@@ -114,13 +127,12 @@ class FixtureSlot:
         self.start_worker()
         assert self._executor is not None
         started = time.monotonic()
-        directory = tempfile.mkdtemp(prefix=f"pleura-vf-{digest[:12]}-", dir=_scratch_root())
-        self._directories.append(directory)
-        future = self._executor.submit(build_geometry_files, payload, self.params, directory)
+        destination = transfer.destination(digest)
+        future = self._executor.submit(transfer.build, payload, self.params, destination)
 
         def done(f: Future) -> None:
             try:
-                geometry = FixtureGeometry.from_directory(f.result(), mmap=True)
+                geometry = transfer.receive(f.result())
             except Exception as exc:  # a bad model must not take the follower down
                 if self._closing:
                     return
@@ -147,9 +159,8 @@ class FixtureSlot:
                 process.terminate()
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
-        for directory in self._directories:  # the mappings stay valid after the unlink
-            shutil.rmtree(directory, ignore_errors=True)
-        self._directories.clear()
+        if self.transfer is not None:
+            self.transfer.close()
 
     # -- the 1 kHz side ----------------------------------------------------------------------
     def _swap_in(self, position: tuple[float, float, float], orientation: Any) -> None:
