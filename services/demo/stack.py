@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from services.site.process import stop_child
 from services.site.zenoh_config import TransportOptions, free_loopback_port, open_session
 
 STOP_ORDER = ("leader", "ultrasound", "follower", "anatomy", "recorder")
@@ -123,14 +124,7 @@ class SiteProcesses:
         order = [n for n in STOP_ORDER if n in self.procs]
         order += [n for n in self.procs if n not in order]
         for name in order:
-            proc = self.procs[name]
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop_child(self.procs[name], timeout_s)
         for log in self._logs.values():
             log.close()  # type: ignore[attr-defined]
         return {n: p.returncode for n, p in self.procs.items()}

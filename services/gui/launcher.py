@@ -6,9 +6,10 @@ never hold the 1 kHz loop's interpreter lock.
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
+
+from services.site.process import stop_child
 
 
 def gui_address(host: str, port: int) -> str:
@@ -38,14 +39,4 @@ class GuiProcess:
         return self
 
     def stop(self, timeout_s: float = 10.0) -> int | None:
-        proc = self.proc
-        if proc is None:
-            return None
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        return proc.returncode
+        return None if self.proc is None else stop_child(self.proc, timeout_s)

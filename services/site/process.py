@@ -1,8 +1,9 @@
-"""Long-running site processes: stop cleanly on Ctrl-C and SIGTERM."""
+"""Long-running site processes: stop cleanly on Ctrl-C and SIGTERM, and stop child sites."""
 
 from __future__ import annotations
 
 import signal
+import subprocess
 import threading
 from collections.abc import Callable
 
@@ -20,3 +21,15 @@ def on_stop_signal(stop: Callable[[], None]) -> threading.Event:
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
     return stopped
+
+
+def stop_child(proc: subprocess.Popen, timeout_s: float) -> int:
+    """SIGTERM a child site (a site stops cleanly on it), SIGKILL it if it has not exited
+    within `timeout_s`; its exit code."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    try:
+        return proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
