@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 import time
 
-KERNEL_MODULES = ("services.vf", "services.follower.control")
+KERNEL_MODULES = ("services.geometry.so3_kernel", "services.vf", "services.follower.control")
 """Modules with a `warm_up()` that calls each of their kernels once."""
 
 

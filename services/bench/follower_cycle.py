@@ -27,7 +27,7 @@ from services.follower.control.wrench_estimator import MomentumObserver
 from services.follower.core.follower_core import FollowerCore
 from services.follower.core.workspace import HOME_JOINT_GUESS, HOME_POSITION, PROBE_FACING_PATIENT
 from services.follower.simulation.sim_robot import SimRobot
-from services.geometry.quaternions import matrix_to_quat
+from services.geometry.so3 import from_matrix_array
 
 PRESS_POINTS = ((0.0, 0.0), (0.05, 0.06), (-0.05, 0.06), (0.05, -0.06), (-0.05, -0.06))
 """Patch (x, y) of the default chest where the trajectory presses (5 mm deep)."""
@@ -92,7 +92,7 @@ def _measure_core(n: int, warmup: int) -> dict:
     model, sim, start = _setup()
     skin = sim.scene.skin
     core = FollowerCore(sim, model, skin_distance=skin.distance, skin_normal=skin.normal_below)
-    quat = matrix_to_quat(PROBE_FACING_PATIENT)
+    quat = from_matrix_array(PROBE_FACING_PATIENT)
     period_ns = 1_000_000
     samples, cpu, forces, modes = [], [], [], set()
     for k in range(n + warmup):

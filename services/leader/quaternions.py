@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from services.geometry.quaternions import quat_conjugate as conjugate  # one product for both sites
-from services.geometry.quaternions import quat_multiply as multiply
+from services.geometry.so3 import compose as multiply
+from services.geometry.so3 import inverse as conjugate
 
 Quat = tuple[float, float, float, float]
 Vec = tuple[float, float, float]

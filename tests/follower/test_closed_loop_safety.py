@@ -19,13 +19,13 @@ from services.follower.core.reference_validation import ReferenceLimits
 from services.follower.core.safety_gate import SafetyConfig
 from services.follower.core.workspace import WorkspaceBox
 from services.follower.simulation.sim_robot import SimRobot
-from services.geometry.quaternions import matrix_to_quat
+from services.geometry.so3 import from_matrix_array
 
 from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
 from .loops import ScriptedLeader, moving_average
 
 MS = 1_000_000
-QUAT = matrix_to_quat(PROBE_LONGITUDINAL)
+QUAT = from_matrix_array(PROBE_LONGITUDINAL)
 PRESS_CYCLES = 450
 LIMIT_N = 10.0
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -12,18 +10,13 @@ from services.follower.core.approach_limiter import ApproachLimiter, ApproachLim
 from services.follower.core.follower_core import FollowerCore
 from services.follower.core.robot_interface import RobotInterface, RobotState
 from services.follower.simulation.sim_robot import SimRobot
-from services.geometry.quaternions import (
-    matrix_to_quat,
-    quat_angle,
-    quat_step_toward,
-    quat_to_matrix,
-)
+from services.geometry.so3 import from_matrix_array
 
 from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
 from .loops import ScriptedLeader
 
 MS = 1_000_000
-QUAT = matrix_to_quat(PROBE_LONGITUDINAL)
+QUAT = from_matrix_array(PROBE_LONGITUDINAL)
 
 
 class SensorlessArm:
@@ -123,21 +116,6 @@ def test_approach_limiter_slows_only_the_approach_near_the_skin():
     unknown_normal = limiter.step(np.array([0.0, 1.0, 0]), (1.0, 0, 0, 0), 0.0)[0]
     assert unknown_normal[1] == pytest.approx(limits.contact_speed * 1e-3)
 
-
-def test_quaternion_helpers_round_trip_and_step():
-    rng = np.random.default_rng(2)
-    for _ in range(50):
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        q *= np.sign(q[0])
-        r = quat_to_matrix(q)
-        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
-        np.testing.assert_allclose(matrix_to_quat(r), q, atol=1e-12)
-    a = (1.0, 0.0, 0.0, 0.0)
-    b = (math.cos(0.5), 0.0, math.sin(0.5), 0.0)  # 1 rad about y
-    stepped, limited = quat_step_toward(a, b, 0.1)
-    assert limited and quat_angle(a, stepped) == pytest.approx(0.1)
-    assert quat_angle(stepped, b) == pytest.approx(0.9)
 
 
 def test_fixture_slot_passes_time_and_its_output_reaches_the_controller(scene, model, q_touch):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.linalg import eigh
 
@@ -10,9 +11,8 @@ from services.follower.control.impedance_controller import (
     CartesianImpedanceController,
     ImpedanceParameters,
     double_diagonalisation_damping,
-    orientation_error,
 )
-from services.geometry.quaternions import quat_to_matrix
+from services.geometry.so3 import to_matrix_array
 
 
 @pytest.fixture
@@ -35,11 +35,11 @@ def test_damping_is_critical_in_every_generalised_mode(state):
 def test_torque_is_the_paper_law(model, state):
     controller = CartesianImpedanceController.for_model(model)
     reference_p = state.tcp_position + np.array([0.002, -0.001, 0.003])
-    reference_r = quat_to_matrix((np.cos(0.02), 0.0, np.sin(0.02), 0.0)) @ state.tcp_rotation
+    reference_r = to_matrix_array((np.cos(0.02), 0.0, np.sin(0.02), 0.0)) @ state.tcp_rotation
     out = controller.compute(state, reference_p, reference_r)
     k = controller.stiffness
     error = np.concatenate([reference_p - state.tcp_position,
-                            orientation_error(reference_r, state.tcp_rotation)])
+                            pin.log3(reference_r @ state.tcp_rotation.T)])
     assert np.linalg.norm(error[3:]) == pytest.approx(0.04)  # SO(3) log: 2 × 0.02 rad
     wrench = k * error - double_diagonalisation_damping(k, state, 1.0) @ state.tcp_twist
     p = ImpedanceParameters()

@@ -15,7 +15,8 @@ from services.follower.control.impedance_controller import (
 )
 from services.follower.control.robot_model import RobotDynamics, RobotModel
 from services.follower.control.wrench_estimator import MomentumObserver
-from services.geometry.quaternions import quat_to_matrix
+from services.geometry import so3_kernel
+from services.geometry.so3 import to_matrix_array
 
 RTOL = 1e-9
 
@@ -146,7 +147,7 @@ def test_control_law_matches_numpy(model: RobotModel, states, parameters):
         angle = rng.uniform(-3.1, 3.1)  # up to near π: the log's far branch
         axis = rng.normal(size=3)
         axis *= np.sin(0.5 * angle) / np.linalg.norm(axis)
-        reference_r = quat_to_matrix((np.cos(0.5 * angle), *axis)) @ dyn.tcp_rotation
+        reference_r = to_matrix_array((np.cos(0.5 * angle), *axis)) @ dyn.tcp_rotation
         reference_p = dyn.tcp_position + rng.uniform(-0.03, 0.03, 3) * (i % 3)
         twist = None if i % 2 else rng.uniform(-0.1, 0.1, 6)
         out = controller.compute(dyn, reference_p, reference_r, twist)
@@ -157,23 +158,6 @@ def test_control_law_matches_numpy(model: RobotModel, states, parameters):
         close(out.wrench_command, wrench)
         close(out.torque, torque)
         assert (out.force_limited, out.torque_limited) == (force_limited, torque_limited)
-
-
-@pytest.mark.parametrize(
-    "rotation_vector",
-    [
-        (0.0, 0.0, 0.0),
-        (1e-9, -2e-9, 3e-9),
-        (0.3, -0.2, 0.1),
-        (np.pi - 1e-7, 0.0, 0.0),
-        (0.0, 0.0, np.pi),
-        tuple(np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0) * (np.pi - 1e-4)),
-    ],
-)
-def test_log3_is_pinocchios(rotation_vector):
-    """Also near 0 and π, where Pinocchio switches to a series and to the diagonal."""
-    rotation = np.ascontiguousarray(pin.exp3(np.array(rotation_vector)))
-    close(impedance_kernel.log3(rotation), pin.log3(rotation))
 
 
 def test_observer_matches_numpy(model: RobotModel, states):
@@ -209,20 +193,10 @@ def test_one_compiled_specialisation_per_kernel(model: RobotModel, sim):
         impedance_kernel.task_space_terms,
         impedance_kernel.impedance_law,
         impedance_kernel.momentum_observer_step,
-        impedance_kernel.quat_to_rotation,
+        so3_kernel.to_matrix_into,
         impedance_kernel.flange_wrench_at_tcp,
     ):
         assert len(kernel.signatures) == 1, kernel.signatures
-
-
-def test_quat_to_rotation_is_quat_to_matrix():
-    rng = np.random.default_rng(2)
-    for _ in range(20):
-        quat = rng.normal(size=4)
-        quat = tuple((quat / np.linalg.norm(quat)).tolist())
-        out = np.empty((3, 3))
-        impedance_kernel.quat_to_rotation(*quat, out)
-        np.testing.assert_array_equal(out, quat_to_matrix(quat))
 
 
 @pytest.mark.parametrize("case", ["random", "repeated", "zero_rows", "diagonal"])

@@ -14,7 +14,7 @@ from services.follower.core.reference_validation import (
 )
 from services.follower.core.safety_gate import SafetyConfig, SafetyGate
 from services.follower.core.workspace import WorkspaceBox
-from services.geometry.quaternions import quat_to_matrix
+from services.geometry.so3 import z_axis
 
 from .loops import ScriptedLeader as Leader
 
@@ -106,7 +106,7 @@ def test_long_outage_retracts_along_minus_tool_z_and_stays():
     now, outs = idle(gate, now, 1000)  # killed leader
     assert [t.mode for o in outs for t in o.transitions] == ["hold", "retract"]
     retreat = np.array(gate.position) - before
-    z_tool = quat_to_matrix(gate.orientation)[:, 2]
+    z_tool = np.array(z_axis(gate.orientation))
     np.testing.assert_allclose(retreat, -config.retract_distance_m * z_tool, atol=1e-9)
     steps = np.diff([o.position for o in outs], axis=0)
     assert np.linalg.norm(steps, axis=1).max() <= config.retract_speed_m_s * 1e-3 + 1e-12

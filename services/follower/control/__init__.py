@@ -13,14 +13,15 @@ def warm_up() -> None:
     import numpy as np
 
     from services.follower.control.impedance_controller import CartesianImpedanceController
-    from services.follower.control.impedance_kernel import flange_wrench_at_tcp, quat_to_rotation
+    from services.follower.control.impedance_kernel import flange_wrench_at_tcp
     from services.follower.control.robot_model import RobotModel
     from services.follower.control.wrench_estimator import MomentumObserver
+    from services.geometry.so3_kernel import to_matrix_into
 
     model = RobotModel()  # task_space_terms
     CartesianImpedanceController.for_model(model)  # impedance_law
     MomentumObserver(model.n_joints)  # momentum_observer_step
-    quat_to_rotation(1.0, 0.0, 0.0, 0.0, np.empty((3, 3)))
+    to_matrix_into(1.0, 0.0, 0.0, 0.0, np.empty((3, 3)))  # the reference's rotation
     zeros3 = np.zeros(3)
     flange_wrench_at_tcp(
         np.zeros(6), 0, 3, np.zeros(9), zeros3, zeros3, zeros3, zeros3, np.empty(6)

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import pinocchio as pin
 from scipy.linalg import lapack
 
 from services.follower.control.impedance_kernel import impedance_law
@@ -66,11 +65,6 @@ class ControlOutput:
     """x̃ = [p_ref − p; log(R_ref Rᵀ)], base frame."""
     force_limited: bool
     torque_limited: bool
-
-
-def orientation_error(reference_rotation: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-    """Axis-angle vector (base frame) that rotates `rotation` onto `reference_rotation`."""
-    return pin.log3(reference_rotation @ rotation.T)
 
 
 def double_diagonalisation_damping(

@@ -5,7 +5,8 @@ for what each term means), written as explicit loops over the 7 joints and 6 tas
 coordinates: on these sizes every numpy or LAPACK wrapper call costs 1–20 µs of Python
 overhead, while the arithmetic itself is well under a microsecond. The 6×6 symmetric
 eigen-decomposition is a Jacobi iteration here too: numba's `np.linalg.eigh` (LAPACK) costs
-~10 µs more per cycle in the loop, where its code and workspace are out of cache.
+~10 µs more per cycle in the loop, where its code and workspace are out of cache. The
+rotation arithmetic (R_ref Rᵀ and its logarithm) is `services.geometry.so3_kernel`'s.
 
 The kernels take C-contiguous float64 arrays and Python floats, so that one compiled
 specialisation serves every caller; `cache=True` keeps the machine code across processes
@@ -19,9 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-EPS = float(np.finfo(float).eps)
-LOG3_PRECISION = EPS ** (1.0 / 3.0)
-"""Where Pinocchio's log3 switches to its series / near-π forms (its precision<2>)."""
+from services.geometry.so3_kernel import matrix_log_pinocchio, matrix_of, matrix_times_transpose
 
 OK, MASS_NOT_PD, TASK_NOT_PD = 0, 1, 2
 """Status codes of `task_space_terms`."""
@@ -142,67 +141,6 @@ def task_space_terms(
 
 
 @njit(cache=True)
-def log3(r: np.ndarray) -> np.ndarray:
-    """SO(3) logarithm as an axis-angle vector, with Pinocchio's `log3` conventions: the
-    matrix is re-orthonormalised first, a series below `LOG3_PRECISION`, and near π the
-    axis from the largest diagonal entry."""
-    # re-orthonormalise: c0, c1 normalised, c2 = c0 × c1, c0 = c1 × c2
-    n0 = math.sqrt(r[0, 0] ** 2 + r[1, 0] ** 2 + r[2, 0] ** 2)
-    n1 = math.sqrt(r[0, 1] ** 2 + r[1, 1] ** 2 + r[2, 1] ** 2)
-    a0, a1, a2 = r[0, 0] / n0, r[1, 0] / n0, r[2, 0] / n0
-    b0, b1, b2 = r[0, 1] / n1, r[1, 1] / n1, r[2, 1] / n1
-    c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-    a0, a1, a2 = b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0
-    m = np.empty((3, 3))
-    m[0, 0], m[1, 0], m[2, 0] = a0, a1, a2
-    m[0, 1], m[1, 1], m[2, 1] = b0, b1, b2
-    m[0, 2], m[1, 2], m[2, 2] = c0, c1, c2
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    cos_value = 0.5 * (tr - 1.0)
-    prec = LOG3_PRECISION
-    out = np.empty(3)
-    if cos_value >= -1.0 + prec:
-        ux = 0.5 * (m[2, 1] - m[1, 2])
-        uy = 0.5 * (m[0, 2] - m[2, 0])
-        uz = 0.5 * (m[1, 0] - m[0, 1])
-        expansion = math.sqrt(2.0 * (1.0 - cos_value) + EPS * EPS)
-        if tr > 3.0 - prec:
-            theta = expansion
-        elif tr >= -1.0 + prec:
-            theta = math.acos(cos_value)
-        else:
-            theta = math.pi - expansion
-        if theta >= prec:
-            t = theta / math.sin(theta)
-        else:
-            n2 = ux * ux + uy * uy + uz * uz
-            t = 1.0 + n2 / 6.0 + n2 * n2 * 3.0 / 40.0
-        out[0], out[1], out[2] = t * ux, t * uy, t * uz
-        return out
-    # near π: the axis from the column of the largest 2 R_ii − tr + 1
-    v0 = 2.0 * m[0, 0] - tr + 1.0
-    v1 = 2.0 * m[1, 1] - tr + 1.0
-    v2 = 2.0 * m[2, 2] - tr + 1.0
-    if v0 >= v1:
-        i0, val = (0, v0) if v0 >= v2 else (2, v2)
-    else:
-        i0, val = (1, v1) if v1 >= v2 else (2, v2)
-    i1, i2 = (i0 + 1) % 3, (i0 + 2) % 3
-    sign = 1.0 if m[i2, i1] >= m[i1, i2] else -1.0
-    s = math.sqrt(val + EPS + EPS * EPS) * sign
-    axis = np.empty(3)
-    axis[i0] = 0.5 * s
-    axis[i1] = (m[i1, i0] + m[i0, i1]) / (2.0 * s)
-    axis[i2] = (m[i2, i0] + m[i0, i2]) / (2.0 * s)
-    w = (m[i2, i1] - m[i1, i2]) / (2.0 * s)
-    norm = math.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
-    theta = 2.0 * math.atan2(norm, w)
-    for k in range(3):
-        out[k] = theta * axis[k] / norm
-    return out
-
-
-@njit(cache=True)
 def _symmetric_eigen(a: np.ndarray, w: np.ndarray, v: np.ndarray) -> None:
     """Eigenvalues w and eigenvectors v (columns) of symmetric `a` by cyclic Jacobi
     rotations (a is overwritten); to rounding, as LAPACK's but with no call, copy or
@@ -308,15 +246,8 @@ def impedance_law(
     n = jacobian.shape[1]
     for i in range(3):
         error[i] = reference_position[i] - tcp_position[i]
-    relative = np.empty((3, 3))  # R_ref Rᵀ
-    for i in range(3):
-        for j in range(3):
-            relative[i, j] = (
-                reference_rotation[i, 0] * tcp_rotation[j, 0]
-                + reference_rotation[i, 1] * tcp_rotation[j, 1]
-                + reference_rotation[i, 2] * tcp_rotation[j, 2]
-            )
-    error[3:] = log3(relative)
+    relative = matrix_times_transpose(matrix_of(reference_rotation), matrix_of(tcp_rotation))
+    error[3], error[4], error[5] = matrix_log_pinocchio(relative)  # of R_ref Rᵀ
     # (2ξ)² B⁻¹ K B⁻ᵀ = V W' Vᵀ with B⁻¹ = Lᵀ: then √W' = 2ξ √W directly
     scaled_sq = np.empty((m, m))
     for a in range(m):
@@ -413,21 +344,6 @@ def momentum_observer_step(
         for j in range(n):
             s += jacobian_bar_t[a, j] * external[j]
         wrench[a] = s
-
-
-@njit(cache=True)
-def quat_to_rotation(w: float, x: float, y: float, z: float, out: np.ndarray) -> None:
-    """`rotations.quat_to_matrix` into `out` (same operations, same rounding): building a
-    3×3 array from nine Python floats costs ~4 µs."""
-    out[0, 0] = 1 - 2 * (y * y + z * z)
-    out[0, 1] = 2 * (x * y - w * z)
-    out[0, 2] = 2 * (x * z + w * y)
-    out[1, 0] = 2 * (x * y + w * z)
-    out[1, 1] = 1 - 2 * (x * x + z * z)
-    out[1, 2] = 2 * (y * z - w * x)
-    out[2, 0] = 2 * (x * z - w * y)
-    out[2, 1] = 2 * (y * z + w * x)
-    out[2, 2] = 1 - 2 * (x * x + y * y)
 
 
 @njit(cache=True)

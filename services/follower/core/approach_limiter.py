@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.geometry.quaternions import Quaternion, quat_step_toward
+from services.geometry.so3 import Quat, step_toward
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class ApproachLimiter:
     def __init__(
         self,
         position: np.ndarray,
-        orientation: Quaternion,
+        orientation: Quat,
         limits: ApproachLimits | None = None,
         period_s: float = 0.001,
     ) -> None:
@@ -47,7 +47,7 @@ class ApproachLimiter:
         self.position = np.array(position, dtype=float)
         self.orientation = tuple(orientation)
 
-    def reset(self, position: np.ndarray, orientation: Quaternion) -> None:
+    def reset(self, position: np.ndarray, orientation: Quat) -> None:
         self.position = np.array(position, dtype=float)
         self.orientation = tuple(orientation)
 
@@ -59,10 +59,10 @@ class ApproachLimiter:
     def step(
         self,
         target_position: Sequence[float],
-        target_orientation: Quaternion,
+        target_orientation: Quat,
         skin_distance: float,
         skin_normal: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, Quaternion]:
+    ) -> tuple[np.ndarray, Quat]:
         """One period toward the target; returns the limited (position, orientation)."""
         lim, dt = self.limits, self.period_s
         px, py, pz = self.position.tolist()
@@ -87,7 +87,7 @@ class ApproachLimiter:
         norm = math.sqrt(dx * dx + dy * dy + dz * dz)
         k = 1.0 if norm <= max_norm else max_norm / norm
         self.position = np.array([px + k * dx, py + k * dy, pz + k * dz])
-        self.orientation, _ = quat_step_toward(
+        self.orientation, _ = step_toward(
             self.orientation, target_orientation, lim.angular_speed * dt
         )
         return self.position, self.orientation

@@ -23,14 +23,14 @@ from services.follower.control.impedance_controller import (
     ControlOutput,
     ImpedanceParameters,
 )
-from services.follower.control.impedance_kernel import quat_to_rotation
 from services.follower.control.robot_model import RobotDynamics, RobotModel
 from services.follower.control.wrench_estimator import MomentumObserver
 from services.follower.core.approach_limiter import ApproachLimiter, ApproachLimits
 from services.follower.core.reference_validation import ReferenceValidator
 from services.follower.core.robot_interface import RobotInterface
 from services.follower.core.safety_gate import SafetyConfig, SafetyGate, Transition
-from services.geometry.quaternions import Quaternion, matrix_to_quat
+from services.geometry.so3 import Quat, from_matrix_array
+from services.geometry.so3_kernel import to_matrix_into
 
 
 class ReferenceFilter(Protocol):
@@ -42,15 +42,15 @@ class ReferenceFilter(Protocol):
     def __call__(
         self,
         position: np.ndarray,
-        orientation: Quaternion,
+        orientation: Quat,
         dynamics: RobotDynamics,
         now_ns: int,
-    ) -> tuple[np.ndarray, Quaternion]: ...
+    ) -> tuple[np.ndarray, Quat]: ...
 
 
 def identity_filter(
-    position: np.ndarray, orientation: Quaternion, dynamics: RobotDynamics, now_ns: int
-) -> tuple[np.ndarray, Quaternion]:
+    position: np.ndarray, orientation: Quat, dynamics: RobotDynamics, now_ns: int
+) -> tuple[np.ndarray, Quat]:
     return position, orientation
 
 
@@ -75,14 +75,14 @@ class CycleResult:
     dq: np.ndarray
     tau: np.ndarray
     tcp_position: np.ndarray
-    tcp_orientation: Quaternion
+    tcp_orientation: Quat
     wrench: np.ndarray
     """External wrench at the TCP, base frame: the F/T sensor's, else the observer's."""
     estimated_wrench: np.ndarray
     reference_position: tuple[float, float, float]
-    reference_orientation: Quaternion
+    reference_orientation: Quat
     constrained_position: np.ndarray
-    constrained_orientation: Quaternion
+    constrained_orientation: Quat
     control: ControlOutput
 
     def follower_state_fields(self) -> dict[str, Any]:
@@ -135,8 +135,8 @@ class FollowerCore:
         )
         state = robot.read_state()
         position, rotation = self.model.tcp_pose(state.q)
-        orientation = matrix_to_quat(rotation)
-        quat_to_rotation(*orientation, np.empty((3, 3)))  # compile/load before the loop
+        orientation = from_matrix_array(rotation)
+        to_matrix_into(*orientation, np.empty((3, 3)))  # compile/load before the loop
         self.gate = SafetyGate(position, orientation, self.config.safety, follower_epoch)
         self.validator = ReferenceValidator(position, orientation, self.config.safety.reference)
         self.limiter = ApproachLimiter(
@@ -154,7 +154,7 @@ class FollowerCore:
         """One control period. `commands`: (decoded LeaderCommand, receive_ns) pairs."""
         state = self.robot.read_state()
         dynamics = self.model.compute(state.q, state.dq)
-        tcp_orientation = matrix_to_quat(dynamics.tcp_rotation)
+        tcp_orientation = from_matrix_array(dynamics.tcp_rotation)
         for command, receive_ns in commands:
             self.gate.receive(command, receive_ns)
         gate = self.gate.step(now_ns, dynamics.tcp_position, tcp_orientation, estop)
@@ -182,8 +182,8 @@ class FollowerCore:
             transitions = [*transitions, self.gate.fault(now_ns, reason)]
             self._rejections_in_a_row = 0
         position, orientation = check.position, check.orientation
-        reference_rotation = np.empty((3, 3))  # quat_to_matrix, compiled: ~1 µs instead of 5
-        quat_to_rotation(*orientation, reference_rotation)
+        reference_rotation = np.empty((3, 3))  # to_matrix, compiled: ~1 µs instead of 5
+        to_matrix_into(*orientation, reference_rotation)
         control = self.controller.compute(dynamics, position, reference_rotation)
         self.observer.update(dynamics, control.torque)
         estimated = self.observer.tcp_wrench(dynamics)

@@ -15,12 +15,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from services.follower.core.workspace import WorkspaceBox
-from services.geometry.quaternions import (
-    Quaternion,
-    quat_angle,
-    quat_normalise,
-    quat_step_toward,
-)
+from services.geometry.so3 import Quat, angle_between, normalise, step_toward
 
 Vector3 = tuple[float, float, float]
 
@@ -43,7 +38,7 @@ class ReferenceLimits:
 class ReferenceCheck(NamedTuple):
     ok: bool
     position: Vector3
-    orientation: Quaternion
+    orientation: Quat
     """The reference to use: the validated one, or the previous one when rejected."""
     reason: str | None = None
     """Why it was rejected (`non_finite`, `quaternion_norm`, `jump`)."""
@@ -99,9 +94,9 @@ def validate_reference(
 
 def bound_step(
     position: Vector3,
-    orientation: Quaternion,
+    orientation: Quat,
     previous_position: Vector3,
-    previous_orientation: Quaternion,
+    previous_orientation: Quat,
     limits: ReferenceLimits,
     step_limit: bool = True,
     clamped: bool = False,
@@ -113,7 +108,7 @@ def bound_step(
     dx, dy, dz = cx - px, cy - py, cz - pz
     distance = math.sqrt(dx * dx + dy * dy + dz * dz)
     if distance > limits.hard_jump_m or (
-        quat_angle(orientation, previous_orientation) > limits.hard_jump_rad
+        angle_between(orientation, previous_orientation) > limits.hard_jump_rad
     ):
         return ReferenceCheck(False, previous_position, previous_orientation, "jump", clamped)
     if not step_limit:
@@ -122,9 +117,7 @@ def bound_step(
     if limited:
         k = limits.max_step_m / distance
         cx, cy, cz = px + k * dx, py + k * dy, pz + k * dz
-    quat, rot_limited = quat_step_toward(
-        previous_orientation, orientation, limits.max_rotation_step_rad
-    )
+    quat, rot_limited = step_toward(previous_orientation, orientation, limits.max_rotation_step_rad)
     return ReferenceCheck(True, (cx, cy, cz), quat, None, clamped, limited or rot_limited)
 
 
@@ -140,14 +133,14 @@ class ReferenceValidator:
     ) -> None:
         self.limits = limits or ReferenceLimits()
         self.position: Vector3 = tuple(float(v) for v in position)  # type: ignore[assignment]
-        self.orientation: Quaternion = quat_normalise(orientation)
+        self.orientation: Quat = normalise(orientation)
         self.rejections: Counter[str] = Counter()
         self.clamped = 0
         self.rate_limited = 0
 
     def reset(self, position: Sequence[float], orientation: Sequence[float]) -> None:
         self.position = tuple(float(v) for v in position)  # type: ignore[assignment]
-        self.orientation = quat_normalise(orientation)
+        self.orientation = normalise(orientation)
 
     def __call__(self, position: Sequence[float], orientation: Sequence[float]) -> ReferenceCheck:
         check = validate_reference(

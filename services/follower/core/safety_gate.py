@@ -47,7 +47,7 @@ from services.follower.core.reference_validation import (
     bound_step,
     validate_reference,
 )
-from services.geometry.quaternions import Quaternion, quat_normalise, quat_to_matrix
+from services.geometry.so3 import Quat, normalise, z_axis
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class Transition:
 class GateOutput(NamedTuple):
     mode: FollowerMode
     position: Vector3
-    orientation: Quaternion
+    orientation: Quat
     link_quality: LinkQuality
     transitions: list[Transition]
     dropped: list[str]
@@ -89,7 +89,7 @@ class GateOutput(NamedTuple):
 
 class _Accepted(NamedTuple):
     position: Vector3
-    orientation: Quaternion
+    orientation: Quat
     engaged: bool
     receive_ns: int
     epoch: int
@@ -112,7 +112,7 @@ class SafetyGate:
         self.monitor = ConnectionQualityMonitor(self.config.link)
         self.mode: FollowerMode = "idle"
         self.position: Vector3 = tuple(float(v) for v in position)  # type: ignore[assignment]
-        self.orientation: Quaternion = quat_normalise(orientation)
+        self.orientation: Quat = normalise(orientation)
         self.rejections: Counter[str] = Counter()
         self.clamped = 0
         self._latest: _Accepted | None = None
@@ -192,7 +192,7 @@ class SafetyGate:
         if estop and self.mode != "estop":
             go("estop", "estop")
             self.position = tuple(float(v) for v in tcp_position)  # type: ignore[assignment]
-            self.orientation = quat_normalise(tcp_orientation)
+            self.orientation = normalise(tcp_orientation)
         elif self.mode == "estop":
             if not estop:
                 go("idle", "estop_released")
@@ -241,7 +241,7 @@ class SafetyGate:
         elif self.mode == "retract" and self._retract_target is not None:
             self._move_toward(self._retract_target, self.config.retract_speed_m_s * 1e-3)
 
-    def _track(self, position: Vector3, orientation: Quaternion) -> None:
+    def _track(self, position: Vector3, orientation: Quat) -> None:
         # finite, unit and clamped since `receive`: only the jump bound and the step remain
         check = bound_step(
             position, orientation, self.position, self.orientation, self.config.reference
@@ -252,7 +252,7 @@ class SafetyGate:
             self.rejections[check.reason or "invalid"] += 1
 
     def _retract_point(self) -> Vector3:
-        zx, zy, zz = quat_to_matrix(self.orientation)[:, 2].tolist()
+        zx, zy, zz = z_axis(self.orientation)
         d = self.config.retract_distance_m
         x, y, z = self.position
         return (x - d * zx, y - d * zy, z - d * zz)
