@@ -5,15 +5,11 @@
 - F_ee: the follower's measured external wrench at the TCP (FollowerState.wrench, base frame):
   what the skin does to the probe, felt as is (transparent force feedback).
 - F_c = a sin(φ) along the probe axis (the TCP z of the latest state, in the base frame),
-  while a position constraint is active. The paper writes F_c = [0, 0, a sin(2π h t)] in the
-  tool frame; the probe axis is what the stylus in the operator's hand stands for, so the
-  vibration is felt along it whatever the probe's orientation. The 80 Hz wave is synthesised
-  here from the follower's activation and parameters (a delayed, jittered 1 kHz stream cannot
-  carry it); φ advances on the leader's clock by 2π h dt and never resets, so the wave stays
-  continuous when the activation toggles or h changes, and a short envelope (`cue_ramp_s`)
-  fades it in and out instead of switching it mid-cycle.
-- T_c = b ω_err while an orientation constraint is active: a torque that pulls the hand toward
-  the feasible orientation.
+  while a position constraint is active, synthesised here by `services.vf.cues.
+  CueSynthesiser` from the activation and the parameters a, h the follower sends in VFStatus
+  (its VFParams): a delayed, jittered 1 kHz stream cannot carry an 80 Hz wave.
+- T_c = b ω_err while an orientation constraint is active (b from VFStatus too): a torque that
+  pulls the hand toward the feasible orientation.
 - g_d, delay attenuation (on by default): without a passivity layer, force feedback delayed by
   d injects energy into the loop hand–device–robot–skin: the hand (damping b_h) is pushed by a
   contact force that answers where it was d seconds ago, and above a contact stiffness of
@@ -33,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from services.leader import quaternions as quat
+from services.vf.cues import CueSynthesiser
 
 Wrench = tuple[float, float, float, float, float, float]
 _ZERO: Wrench = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -97,8 +94,7 @@ class ForceRenderer:
         self._state_t: int | None = None
         self._vf: Any = None
         self._vf_t: int | None = None
-        self._phase = 0.0
-        self._envelope = 0.0
+        self._cues = CueSynthesiser(self.params.cue_ramp_s)
         self._last_t: int | None = None
 
     # -- inputs -----------------------------------------------------------------------------
@@ -174,26 +170,8 @@ class ForceRenderer:
             self._gain += (target - self._gain) * (1.0 - math.exp(-dt / tc))
 
     def _cue(self, dt: float, freshness: float) -> Wrench:
-        p = self.params
-        vf = self._vf
-        frequency = float(vf.cue_frequency_hz) if vf is not None else 0.0
-        self._phase = (self._phase + 2.0 * math.pi * frequency * dt) % (2.0 * math.pi)
-        vibrating = vf is not None and bool(vf.position_active) and freshness > 0.0
-        if p.cue_ramp_s <= 0.0:
-            self._envelope = 1.0 if vibrating else 0.0
-        else:
-            step = dt / p.cue_ramp_s
-            self._envelope = min(1.0, max(0.0, self._envelope + (step if vibrating else -step)))
-        if vf is None or freshness <= 0.0:
-            return _ZERO
-        g = p.cue_gain * freshness
-        fx = fy = fz = tx = ty = tz = 0.0
-        if self._envelope > 0.0:
-            ax, ay, az = quat.z_axis(quat.as_quat(self._state.tcp_orientation))
-            magnitude = g * self._envelope * float(vf.cue_amplitude_n) * math.sin(self._phase)
-            fx, fy, fz = magnitude * ax, magnitude * ay, magnitude * az
-        if bool(vf.orientation_active):
-            b = g * float(vf.cue_torque_gain)
-            ex, ey, ez = vf.orientation_error
-            tx, ty, tz = b * ex, b * ey, b * ez
-        return (fx, fy, fz, tx, ty, tz)
+        return self._cues.step(dt, self._vf, self._probe_axis, freshness, self.params.cue_gain)
+
+    def _probe_axis(self) -> tuple[float, float, float]:
+        """The probe's axis (TCP z) of the latest state, in the base frame."""
+        return quat.z_axis(quat.as_quat(self._state.tcp_orientation))

@@ -9,10 +9,11 @@
     vf.swap_geometry(FixtureGeometry.from_arrays(arrays))         # new model, between cycles
     vf.enabled = False                                            # baseline: pass-through
 
-The leader synthesises the 80 Hz cue locally with `vibrotactile_force`.
+The follower sends the cue's activations and parameters (`res.cue`, from VFParams) in
+VFStatus; the leader synthesises the 80 Hz wave locally with `cues.CueSynthesiser`.
 """
 
-from services.vf.cues import cue_wrench, orientation_torque, vibrotactile_force
+from services.vf.cues import CueParameters, CueSynthesiser
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS, QPSolver, make_solver
@@ -21,14 +22,13 @@ from services.vf.virtual_fixtures import VFResult, VirtualFixtures, warm_up
 __all__ = [
     "DEFAULT_SOLVER",
     "SOLVERS",
+    "CueParameters",
+    "CueSynthesiser",
     "FixtureGeometry",
     "QPSolver",
     "VFParams",
     "VFResult",
     "VirtualFixtures",
-    "cue_wrench",
     "make_solver",
-    "orientation_torque",
-    "vibrotactile_force",
     "warm_up",
 ]

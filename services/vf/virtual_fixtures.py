@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import schemas
-from services.vf.cues import cue_wrench
+from services.vf.cues import CueParameters
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.ideal_frame import IdealFrame
 from services.vf.orientation_fixture import OrientationFixture
@@ -46,7 +46,8 @@ class VFResult:
     """ω_err: axis-angle from the reference to the constrained orientation (base frame)."""
     position_error: Vec3
     """constrained − reference (m)."""
-    cue_wrench: tuple[float, float, float, float, float, float]
+    cue: CueParameters
+    """What the leader's cue synthesiser renders the activations with."""
     ideal_orientation: Quat | None
     skin_distance: float
     constraint_rows: int
@@ -73,6 +74,7 @@ class VFResult:
             "failed_solves": int(self.failed_solves),
             "model_id": self.model_id,
             "ideal_orientation": self.ideal_orientation,  # plain floats (IdealFrame)
+            **self.cue.status_fields(),
         }
 
 
@@ -92,6 +94,7 @@ class VirtualFixtures:
     ) -> None:
         warm_up()  # once per process it compiles; afterwards it costs microseconds
         self.params = params or VFParams()
+        self._cue = CueParameters.of(self.params)
         self._solver = (
             make_solver(solver, self.params.max_rows) if isinstance(solver, str) else solver
         )
@@ -162,7 +165,7 @@ class VirtualFixtures:
             st.r = r_ref
             if not self.enabled:
                 self._frame.reset()
-                return self._result(ref, ref, r_ref, None, (), (), t, t0)
+                return self._result(ref, ref, r_ref, None, (), (), t0)
         r_old = st.r
         x_old = self._pos.x
         assert r_old is not None and x_old is not None
@@ -176,16 +179,14 @@ class VirtualFixtures:
             os_ = self._orient.step(r_old, r_ref, rc, dt)
             st.r = os_.orientation
             oa, cones = os_.active, os_.active_cones
-        return self._result(ps.position, ref, r_ref, ps, oa, cones, t, t0)
+        return self._result(ps.position, ref, r_ref, ps, oa, cones, t0)
 
     def _result(self, pos: Vec3, ref: Vec3, r_ref: Mat, ps: PositionStep | None, oa: bool,
-                cones: tuple[int, ...], t: float, t0: int) -> VFResult:  # fmt: skip
-        p = self.params
+                cones: tuple[int, ...], t0: int) -> VFResult:  # fmt: skip
         r = self._state.r
         assert r is not None
         werr = so3_log(mat_mult(r, r_ref)) if oa else (0.0, 0.0, 0.0)
         pa = ps is not None and ps.active
-        w = cue_wrench(pa, oa, werr, t, p.cue_amplitude_n, p.cue_frequency_hz, p.cue_torque_gain)
         return VFResult(
             position=pos,
             orientation=mat_to_quat(r),
@@ -197,7 +198,7 @@ class VirtualFixtures:
             inside_tube=ps is not None and ps.inside,
             orientation_error=werr,
             position_error=_sub(pos, ref),
-            cue_wrench=w,
+            cue=self._cue,
             ideal_orientation=self._frame.q,
             skin_distance=self._frame.skin_distance,
             constraint_rows=ps.rows if ps is not None else 0,

@@ -16,7 +16,7 @@ from vf_tube_cases import make_fixture, random_tube, tube_signed_distance
 
 import schemas
 from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
-from services.vf.cues import cue_wrench, vibrotactile_force
+from services.vf.cues import CueParameters, CueSynthesiser
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import SOLVERS, make_solver
@@ -174,15 +174,41 @@ def test_inside_map_agrees_with_the_analytic_tube_away_from_its_surface(seed):
     assert np.array_equal(flags[far], (sd < 0)[far])
 
 
+def _Status(position_active, orientation_active, error=(0.0, 0.0, 0.0), **cue):
+    """A VFStatus as the follower sends it, with these activations and cue parameters."""
+    return schemas.VFStatus(
+        epoch=1, seq=1, send_time_ns=1, enabled=True, position_active=position_active,
+        orientation_active=orientation_active, orientation_error=error,
+        **CueParameters(**cue).status_fields(),
+    )  # fmt: skip
+
+
 def test_vibrotactile_wave_and_orientation_cue():
-    assert vibrotactile_force(False, 0.45, 80.0, 0.123) == 0.0
-    t = np.linspace(0, 0.05, 501)
-    w = np.array([vibrotactile_force(True, 0.45, 80.0, x) for x in t])
-    assert abs(w.max() - 0.45) < 1e-3 and abs(w.min() + 0.45) < 1e-3
-    assert np.allclose(w, 0.45 * np.sin(2 * np.pi * 80 * t))
-    wr = cue_wrench(True, True, (0.1, -0.2, 0.05), 1 / 320)  # quarter period: sin = 1
-    assert np.allclose(wr, (0, 0, 0.45, 0.02, -0.04, 0.01))
-    assert cue_wrench(False, False, (1.0, 1.0, 1.0), 0.3) == (0.0,) * 6
+    up = lambda: (0.0, 0.0, 1.0)  # noqa: E731
+    cues = CueSynthesiser(ramp_s=0.0)
+    assert cues.step(1e-3, _Status(False, False), up, 1.0) == (0.0,) * 6
+    cues = CueSynthesiser(ramp_s=0.0)
+    wave = np.array([cues.step(1e-4, _Status(True, False), up, 1.0)[2] for _ in range(500)])
+    t = np.arange(1, 501) * 1e-4
+    assert abs(wave.max() - 0.45) < 1e-3 and abs(wave.min() + 0.45) < 1e-3
+    assert np.allclose(wave, 0.45 * np.sin(2 * np.pi * 80 * t))
+    status = _Status(True, True, (0.1, -0.2, 0.05), amplitude_n=0.9, torque_gain=0.5)
+    cues = CueSynthesiser(ramp_s=0.0)
+    wrench = cues.step(1 / 320, status, up, 1.0)  # a quarter period: sin = 1
+    assert np.allclose(wrench, (0, 0, 0.9, 0.05, -0.1, 0.025))
+    assert cues.step(1e-3, status, up, 0.0) == (0.0,) * 6  # nothing fresh: no cue
+
+
+def test_the_cue_fades_in_over_its_ramp_and_follows_the_probe_axis():
+    axis = (0.6, 0.0, 0.8)
+    cues = CueSynthesiser(ramp_s=0.005)
+    peaks = []
+    for _ in range(40):
+        f = cues.step(1e-3 / 8, _Status(True, False), lambda: axis, 1.0)[:3]
+        peaks.append(np.linalg.norm(f))
+        assert np.allclose(np.cross(f, axis), 0.0, atol=1e-12)  # along the probe axis
+    assert max(peaks[:8]) < 0.45 * 8 / 40 + 1e-9  # the envelope is still low
+    assert cues.envelope == 1.0
 
 
 def _down(angle: float = 0.0) -> tuple[float, float, float, float]:
@@ -203,11 +229,13 @@ def test_facade_constrains_reports_and_cues(geometry, model):
     assert res is not None
     assert res.position_active and res.active_ribs == (model.tubes[2].rib_id,)
     assert res.orientation_active and res.active_cones
-    assert res.cue_wrench[2] == pytest.approx(0.45 * math.sin(2 * math.pi * 80 * 599e-3))
-    assert np.allclose(res.cue_wrench[3:], 0.2 * np.array(res.orientation_error))
+    assert res.cue == CueParameters.of(PARAMS)
     assert np.linalg.norm(res.orientation_error) > 0.3  # pulls back toward the cones
     st_ = schemas.VFStatus(epoch=1, seq=1, send_time_ns=1, **res.status_fields())
     assert st_.active_ribs == [model.tubes[2].rib_id]
+    assert (st_.cue_amplitude_n, st_.cue_frequency_hz, st_.cue_torque_gain) == (
+        PARAMS.cue_amplitude_n, PARAMS.cue_frequency_hz, PARAMS.cue_torque_gain
+    )
     assert res.failed_solves == 0
 
 
