@@ -68,6 +68,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="QP solver of both fixtures (default: the fastest exact one on this machine)",
     )
     parser.add_argument(
+        "--vf-params",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="a JSON object of VFParams fields to change (services/vf/params.py), e.g. "
+        '\'{"cue_amplitude_n": 0.6}\'; the cue parameters reach the leader in VFStatus',
+    )
+    parser.add_argument(
         "--expected-delay",
         default=None,
         metavar="D",
@@ -101,7 +109,23 @@ def _expected_delay_s(args: argparse.Namespace, injector, session: str) -> tuple
     return rule.delay_ms / 1e3, rule.jitter_ms / 1e3
 
 
+def vf_params(path: Path | None):
+    """The VFParams of `--vf-params`: the paper's defaults with the file's fields changed."""
+    import json
+
+    from services.vf.params import VFParams
+
+    if path is None:
+        return VFParams()
+    changes = json.loads(Path(path).read_text())
+    try:
+        return VFParams(**changes)
+    except TypeError as exc:  # an unknown field
+        raise ValueError(f"{path}: {exc}") from exc
+
+
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
     import threading
 
     from services.follower.core.connection_quality import ConnectionQualityConfig
@@ -128,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
             link=ConnectionQualityConfig(configured_delay_s=delay_s, configured_jitter_s=jitter_s)
         )
     )
+    params = vf_params(args.vf_params)
     site = Site(
         "follower",
         args.session,
@@ -144,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
             "command_timeout_s": config.safety.command_timeout_s,
             "vf": args.vf,
             "vf_solver": args.vf_solver,
+            "vf_params": dataclasses.asdict(params),
         },
     )
     from services.follower.simulation.simulated_arm import load_skin
@@ -152,7 +178,10 @@ def run(args: argparse.Namespace) -> int:
     with site:
         attach_clock(clock, site)
         fixtures = FixtureSlot(
-            solver=args.vf_solver, enabled=args.vf == "on", transfer=GeometryFiles()
+            params,
+            solver=args.vf_solver,
+            enabled=args.vf == "on",
+            transfer=GeometryFiles(),
         )
         follower = FollowerSite(
             site,
