@@ -27,10 +27,10 @@ from scipy.spatial import cKDTree
 import schemas
 from services.anatomy.synthetic.synthetic_anatomy import chest_height, synthetic_model
 from services.follower.site.geometry_files import read_geometry, write_geometry
+from services.geometry.so3 import frame_matrix, from_matrix, matrix_compose, matrix_exp
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.params import VFParams
 from services.vf.qp_solver import DEFAULT_SOLVER, SOLVERS
-from services.vf.rotations import frame_from_zx, mat_to_quat, so3_exp
 from services.vf.virtual_fixtures import VirtualFixtures
 
 
@@ -44,10 +44,10 @@ def crossing_trajectory(steps: int, dt: float = 0.001) -> list[tuple[tuple, tupl
         y = 0.10 - 0.045 * (1 - math.cos(ph))
         z = float(chest_height(np.array(x), np.array(y))) + 0.002 + 0.004 * math.sin(5 * ph)
         # probe z into the body (world −z), wobbling ±0.6 rad about x and y
-        tilt = so3_exp((0.6 * math.sin(7 * ph), 0.6 * math.cos(4 * ph), 0.3 * math.sin(ph)))
+        tilt = matrix_exp((0.6 * math.sin(7 * ph), 0.6 * math.cos(4 * ph), 0.3 * math.sin(ph)))
         base = (1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)  # 180° about x
-        r = _mul(base, tilt)
-        out.append(((x, y, z), mat_to_quat(r), t))
+        r = matrix_compose(base, tilt)
+        out.append(((x, y, z), from_matrix(r), t))
     return out
 
 
@@ -72,17 +72,11 @@ def skin_trajectory(
         _, idx = tree.query(p, k=12)
         p = p + n * float(np.mean((skin[idx] - p) @ n))  # onto the local skin plane
         p = p - n * (0.003 + 0.003 * math.sin(5 * ph))  # pressed 0-6 mm in
-        frame = frame_from_zx(tuple(-n), tuple(rib))  # probe z into the body
+        frame = frame_matrix(tuple(-n), tuple(rib))  # probe z into the body
         assert frame is not None
-        tilt = so3_exp((0.6 * math.sin(7 * ph), 0.6 * math.cos(4 * ph), 0.3 * math.sin(ph)))
-        out.append((tuple(p.tolist()), mat_to_quat(_mul(frame, tilt)), i * dt))
+        tilt = matrix_exp((0.6 * math.sin(7 * ph), 0.6 * math.cos(4 * ph), 0.3 * math.sin(ph)))
+        out.append((tuple(p.tolist()), from_matrix(matrix_compose(frame, tilt)), i * dt))
     return out
-
-
-def _mul(a: tuple, b: tuple) -> tuple:
-    return tuple(
-        sum(a[3 * i + k] * b[3 * k + j] for k in range(3)) for i in range(3) for j in range(3)
-    )
 
 
 def _time_steps(vf: VirtualFixtures, traj: list, warmup: int = 200) -> dict[str, Any]:

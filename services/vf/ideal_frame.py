@@ -11,7 +11,14 @@ from __future__ import annotations
 
 import math
 
-from services.vf.rotations import Mat, Quat, frame_from_zx, mat_to_quat, quat_slerp, quat_to_mat
+from services.geometry.so3 import (
+    Matrix,
+    Quat,
+    frame_matrix,
+    from_matrix,
+    slerp,
+    to_matrix_normalising,
+)
 from services.vf.skin_neighbourhood import SkinNeighbourhood
 
 
@@ -39,7 +46,7 @@ class IdealFrame:
         self._raw = None
 
     def update(self, x: tuple[float, float, float], probe_x: tuple[float, float, float],
-               dt: float) -> Mat | None:  # fmt: skip
+               dt: float) -> Matrix | None:  # fmt: skip
         """Filtered ideal frame at TCP position x; None until the skin was ever in reach."""
         at = self._at
         if at is None or (
@@ -58,14 +65,14 @@ class IdealFrame:
             z, rib = self._raw
             if rib[0] * probe_x[0] + rib[1] * probe_x[1] + rib[2] * probe_x[2] < 0.0:
                 rib = (-rib[0], -rib[1], -rib[2])
-            m = frame_from_zx(z, rib)
+            m = frame_matrix(z, rib)
             if m is not None:
-                self.target = mat_to_quat(m)
+                self.target = from_matrix(m)
         if self.target is None:
             return None
         if self.q is None:
             self.q = self.target
         else:
             alpha = 1.0 - math.exp(self._log_keep * dt)
-            self.q = quat_slerp(self.q, self.target, alpha)
-        return quat_to_mat(self.q)
+            self.q = slerp(self.q, self.target, alpha)
+        return to_matrix_normalising(self.q)

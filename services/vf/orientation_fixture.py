@@ -20,28 +20,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.geometry.so3 import Matrix, matrix_transpose_times
 from services.vf.orientation_kernel import cone_rows_into, finish, prepare
 from services.vf.qp_solver import QPSolver
-from services.vf.rotations import Mat, mat_tmul
 
 _MRAD = 1000.0
 
 
 @dataclass
 class OrientationStep:
-    orientation: Mat
+    orientation: Matrix
     active: bool
     active_cones: tuple[int, ...]
     failed: bool
 
 
-def cone_values(r: Mat, rc: Mat, cos_theta: tuple[float, float, float]) -> tuple[float, ...]:
+def cone_values(r: Matrix, rc: Matrix, cos_theta: tuple[float, float, float]) -> tuple[float, ...]:
     """h_i = (R e_i)·(R_c e_i) − cos θ_i: ≥ 0 inside cone i."""
-    w = mat_tmul(r, rc)  # w[:, i] = Rᵀ c_i; h_i = w[i, i] − cos θ_i
+    w = matrix_transpose_times(r, rc)  # w[:, i] = Rᵀ c_i; h_i = w[i, i] − cos θ_i
     return (w[0] - cos_theta[0], w[4] - cos_theta[1], w[8] - cos_theta[2])
 
 
-def cone_rows(r_old: Mat, rc: Mat, cos_theta: tuple[float, float, float]
+def cone_rows(r_old: Matrix, rc: Matrix, cos_theta: tuple[float, float, float]
               ) -> tuple[list[tuple[float, float, float]], list[float]]:  # fmt: skip
     """(a_i, h_i): a_i·u is the first-order change of h_i under R_old·exp([u]×).
 
@@ -69,7 +69,7 @@ class OrientationFixture:
         self._a = np.zeros((3, 3))
         self._rhs = np.zeros(3)
 
-    def step(self, r_old: Mat, r_ref: Mat, rc: Mat, dt: float) -> OrientationStep:
+    def step(self, r_old: Matrix, r_ref: Matrix, rc: Matrix, dt: float) -> OrientationStep:
         umax = self.max_angular_speed * dt
         g = min(self.gamma_per_s * dt, 1.0)
         u, a, rhs = self._u, self._a, self._rhs

@@ -3,44 +3,31 @@
 `OrientationFixture` documents the method (Shen et al. 2024's conic constraints on the
 rotation increment, linearised at R_old, the CBF demand capped so a step toward the ideal
 frame stays feasible). In plain Python floats a cycle was about 60 µs of 3×3 products,
-logarithms and exponentials; here it is two calls around the QP. The SO(3) helpers are
-`services.vf.rotations`' own functions, compiled from their source (one definition).
+logarithms and exponentials; here it is two calls around the QP. The SO(3) arithmetic is
+`services.geometry.so3_kernel`'s: `so3`'s own functions, compiled from their source.
 """
 
 from __future__ import annotations
 
 import math
-import types
-from collections.abc import Callable
 
 import numpy as np
 from numba import njit
 
-from services.vf import rotations
-
-
-def _compiled(fn: Callable, **resolve: Callable) -> Callable:
-    """numba-compile a plain-float helper of `rotations` (its globals resolved to compiled
-    helpers where named), leaving the Python one as it is for Python callers."""
-    g = dict(fn.__globals__)
-    g.update(resolve)
-    clone = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
-    clone.__module__, clone.__qualname__ = fn.__module__, fn.__qualname__
-    return njit(cache=True, nogil=True)(clone)
-
-
-_mat_to_quat = _compiled(rotations.mat_to_quat)
-_mat_mul = _compiled(rotations.mat_mul)
-_mat_tmul = _compiled(rotations.mat_tmul)
-_so3_exp = _compiled(rotations.so3_exp)
-_so3_log = _compiled(rotations.so3_log, mat_to_quat=_mat_to_quat)
+from services.geometry.so3 import IDENTITY_MATRIX
+from services.geometry.so3_kernel import (
+    matrix_compose,
+    matrix_exp,
+    matrix_log,
+    matrix_transpose_times,
+)
 
 
 @njit(cache=True, nogil=True)
 def cone_rows_into(r_old: tuple, rc: tuple, ct: tuple, a: np.ndarray, h: np.ndarray) -> None:
     """a_i = e_i × (R_oldᵀ e_iᶜ) (a_i·u: first-order change of h_i under R_old·exp([u]×)),
     h_i = e_iᵀ R_oldᵀ e_iᶜ − cos θ_i (≥ 0 inside cone i)."""
-    w = _mat_tmul(r_old, rc)
+    w = matrix_transpose_times(r_old, rc)
     a[0, 0], a[0, 1], a[0, 2] = 0.0, -w[6], w[3]
     a[1, 0], a[1, 1], a[1, 2] = w[7], 0.0, -w[1]
     a[2, 0], a[2, 1], a[2, 2] = -w[5], w[2], 0.0
@@ -54,7 +41,7 @@ def prepare(
 ) -> bool:  # fmt: skip
     """The operator's bounded increment into u, the cone rows a·u ≥ rhs into a, rhs;
     True when u already satisfies them (no QP needed)."""
-    ux, uy, uz = _so3_log(_mat_tmul(r_old, r_ref))
+    ux, uy, uz = matrix_log(matrix_transpose_times(r_old, r_ref))
     nu = math.sqrt(ux * ux + uy * uy + uz * uz)
     if nu > umax:
         f = umax / nu
@@ -70,7 +57,7 @@ def prepare(
     if ok:
         return True
     if min(h[0], min(h[1], h[2])) < 0.0:  # cap the demand: a step toward R_c stays feasible
-        vx, vy, vz = _so3_log(_mat_tmul(r_old, rc))
+        vx, vy, vz = matrix_log(matrix_transpose_times(r_old, rc))
         nv = math.sqrt(vx * vx + vy * vy + vz * vz)
         for i in range(3):
             if h[i] < 0.0:
@@ -86,10 +73,10 @@ def finish(
 ) -> tuple:  # fmt: skip
     """R_new = R_old·exp([u]×), and the cones that bind: bit i set when cone i's row is
     tight at a solved u or R_new lies outside cone i."""
-    r_new = _mat_mul(r_old, _so3_exp((u[0], u[1], u[2])))
+    r_new = matrix_compose(r_old, matrix_exp((u[0], u[1], u[2])))
     if not solved:
         return r_new, 0
-    w = _mat_tmul(r_new, rc)
+    w = matrix_transpose_times(r_new, rc)
     hn = (w[0] - ct[0], w[4] - ct[1], w[8] - ct[2])
     mask = 0
     for i in range(3):
@@ -101,7 +88,7 @@ def finish(
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) before any 1 kHz loop calls these."""
-    eye = rotations.IDENTITY
+    eye = IDENTITY_MATRIX
     ct = (0.9, 0.9, 0.9)
     u, a, rhs = np.zeros(3), np.zeros((3, 3)), np.zeros(3)
     prepare(eye, eye, eye, ct, 0.01, 0.002, u, a, rhs)

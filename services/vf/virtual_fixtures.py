@@ -19,6 +19,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import schemas
+from services.geometry.so3 import (
+    Matrix,
+    Quat,
+    from_matrix,
+    matrix_log,
+    matrix_times_transpose,
+    to_matrix_normalising,
+)
 from services.vf.cues import CueParameters
 from services.vf.fixture_geometry import FixtureGeometry
 from services.vf.ideal_frame import IdealFrame
@@ -26,7 +34,6 @@ from services.vf.orientation_fixture import OrientationFixture
 from services.vf.params import VFParams
 from services.vf.position_fixture import PositionFixture, PositionStep
 from services.vf.qp_solver import DEFAULT_SOLVER, QPSolver, make_solver
-from services.vf.rotations import Mat, Quat, mat_mult, mat_to_quat, quat_to_mat, so3_log
 
 Vec3 = tuple[float, float, float]
 
@@ -81,7 +88,7 @@ class VFResult:
 @dataclass
 class _State:
     t: float | None = None
-    r: Mat | None = None  # constrained orientation
+    r: Matrix | None = None  # constrained orientation
 
 
 class VirtualFixtures:
@@ -143,7 +150,7 @@ class VirtualFixtures:
     def reset(self, position: Vec3, orientation: Quat) -> None:
         """Constrained pose := this pose (e.g. the robot's current reference)."""
         self._pos.reset(position)
-        self._state.r = quat_to_mat(orientation)
+        self._state.r = to_matrix_normalising(orientation)
         self._state.t = None
         self._frame.reset()
 
@@ -158,7 +165,7 @@ class VirtualFixtures:
         st = self._state
         dt = p.nominal_dt_s if st.t is None else min(max(t - st.t, 0.0), p.max_dt_s)
         st.t = t
-        r_ref = quat_to_mat(ref_orientation)
+        r_ref = to_matrix_normalising(ref_orientation)
         ref = (float(ref_position[0]), float(ref_position[1]), float(ref_position[2]))
         if not self.enabled or st.r is None or self._pos.x is None:
             self._pos.reset(ref)
@@ -181,15 +188,15 @@ class VirtualFixtures:
             oa, cones = os_.active, os_.active_cones
         return self._result(ps.position, ref, r_ref, ps, oa, cones, t0)
 
-    def _result(self, pos: Vec3, ref: Vec3, r_ref: Mat, ps: PositionStep | None, oa: bool,
+    def _result(self, pos: Vec3, ref: Vec3, r_ref: Matrix, ps: PositionStep | None, oa: bool,
                 cones: tuple[int, ...], t0: int) -> VFResult:  # fmt: skip
         r = self._state.r
         assert r is not None
-        werr = so3_log(mat_mult(r, r_ref)) if oa else (0.0, 0.0, 0.0)
+        werr = matrix_log(matrix_times_transpose(r, r_ref)) if oa else (0.0, 0.0, 0.0)
         pa = ps is not None and ps.active
         return VFResult(
             position=pos,
-            orientation=mat_to_quat(r),
+            orientation=from_matrix(r),
             enabled=self.enabled,
             position_active=pa,
             orientation_active=oa,

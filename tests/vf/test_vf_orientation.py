@@ -10,18 +10,10 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from services.anatomy.synthetic.synthetic_anatomy import synthetic_model
+from services.geometry import so3
 from services.vf.ideal_frame import IdealFrame
 from services.vf.orientation_fixture import OrientationFixture, cone_rows, cone_values
 from services.vf.qp_solver import make_solver
-from services.vf.rotations import (
-    mat_mul,
-    mat_tmul,
-    quat_slerp,
-    quat_to_mat,
-    rotation_angle,
-    so3_exp,
-    so3_log,
-)
 from services.vf.skin_neighbourhood import SkinNeighbourhood
 
 SETTINGS = settings(
@@ -41,7 +33,12 @@ def fixture(solver: str = "daqp") -> OrientationFixture:
 
 
 def rot(v) -> tuple:
-    return so3_exp(tuple(float(c) for c in v))
+    return so3.matrix_exp(tuple(float(c) for c in v))
+
+
+def angle_between(a, b) -> float:
+    """The rotation angle of aᵀ b."""
+    return math.hypot(*so3.matrix_log(so3.matrix_transpose_times(a, b)))
 
 
 def cone_angles(r, rc) -> np.ndarray:
@@ -57,8 +54,8 @@ def test_cone_row_is_the_derivative_of_the_cone_function(r, rc, v):
     r_c = rot(np.array(rc) * 2)
     a, h = cone_rows(r_old, r_c, COS)
     eps = 1e-6
-    hp = cone_values(mat_mul(r_old, so3_exp(tuple(eps * c for c in v))), r_c, COS)
-    hm = cone_values(mat_mul(r_old, so3_exp(tuple(-eps * c for c in v))), r_c, COS)
+    hp = cone_values(so3.matrix_compose(r_old, rot(eps * np.array(v))), r_c, COS)
+    hm = cone_values(so3.matrix_compose(r_old, rot(-eps * np.array(v))), r_c, COS)
     for i in range(3):
         num = (hp[i] - hm[i]) / (2 * eps)
         assert abs(num - np.dot(a[i], v)) < 1e-6
@@ -76,13 +73,13 @@ def test_cone_row_is_the_derivative_of_the_cone_function(r, rc, v):
 def test_stays_inside_every_cone_once_inside(start, seed, big):
     rng = np.random.default_rng(seed)
     rc = rot(rng.normal(size=3))
-    r = mat_mul(rc, rot(np.array(start) * 0.2))  # inside all cones (|angle| ≤ 0.35)
+    r = so3.matrix_compose(rc, rot(np.array(start) * 0.2))  # inside all cones (|angle| ≤ 0.35)
     fx = fixture()
     worst = math.inf
     ref = r
     for k in range(600):
         if k % 50 == 0:  # operator jumps to random, often infeasible, orientations
-            ref = mat_mul(rc, rot(rng.normal(size=3) * (2.0 if big else 0.5)))
+            ref = so3.matrix_compose(rc, rot(rng.normal(size=3) * (2.0 if big else 0.5)))
         r = fx.step(r, ref, rc, DT).orientation
         worst = min(worst, min(cone_values(r, rc, COS)))
     assert worst >= -2e-6
@@ -96,7 +93,7 @@ def test_enters_the_cones_from_outside_without_overshoot(axis, angle, seed):
     rc = rot(rng.normal(size=3))
     ax = np.array(axis) + 1e-3
     ax /= np.linalg.norm(ax)
-    start = mat_mul(rc, rot(ax * angle))
+    start = so3.matrix_compose(rc, rot(ax * angle))
     fx = fixture()
     # 1) operator holds the infeasible start: each violated cone value rises monotonically to
     #    its boundary and stops there (no overshoot into the interior)
@@ -114,10 +111,10 @@ def test_enters_the_cones_from_outside_without_overshoot(axis, angle, seed):
     assert prev[np.array(cone_values(start, rc, COS)) < 0].min() <= 1e-3
     # 2) operator goes to the ideal frame: the distance to it never grows, it arrives
     r = start
-    d_prev = rotation_angle(mat_tmul(r, rc))
+    d_prev = angle_between(r, rc)
     for _ in range(int(angle / 0.002) + 50):
         r = fx.step(r, rc, rc, DT).orientation
-        d = rotation_angle(mat_tmul(r, rc))
+        d = angle_between(r, rc)
         assert d <= d_prev + 1e-9
         d_prev = d
     assert d_prev < 1e-6
@@ -140,23 +137,11 @@ def test_moving_ideal_frame_keeps_within_a_rate_tied_tolerance(rate, axis, seed)
     r = rc0
     worst = 0.0
     for k in range(1500):
-        rc = mat_mul(rc0, rot(ax * rate * k * DT))
-        ref = mat_mul(rc, rot(-ax * 1.2))  # far outside, against the motion
+        rc = so3.matrix_compose(rc0, rot(ax * rate * k * DT))
+        ref = so3.matrix_compose(rc, rot(-ax * 1.2))  # far outside, against the motion
         r = fx.step(r, ref, rc, DT).orientation
         worst = max(worst, float((cone_angles(r, rc) - 0.4).max()))
     assert worst <= 1.5 * rate / 10.0 + 1e-3
-
-
-def test_rotations_roundtrip():
-    rng = np.random.default_rng(0)
-    for _ in range(200):
-        u = rng.normal(size=3)
-        u *= rng.uniform(0, 3.1) / np.linalg.norm(u)
-        assert np.allclose(so3_log(so3_exp(tuple(u))), u, atol=1e-9)
-    assert np.allclose(so3_log(so3_exp((math.pi - 1e-9, 0, 0))), (math.pi - 1e-9, 0, 0), atol=1e-6)
-    q0, q1 = (1.0, 0.0, 0.0, 0.0), (-0.0, -1.0, 0.0, 0.0)  # 180° about x, other hemisphere
-    mid = quat_slerp(q0, (-q1[0], -q1[1], -q1[2], -q1[3]), 0.5)
-    assert abs(np.linalg.norm(mid) - 1) < 1e-12
 
 
 def test_ideal_frame_points_into_the_body_along_the_rib_and_is_slerp_filtered():
@@ -170,7 +155,7 @@ def test_ideal_frame_points_into_the_body_along_the_rib_and_is_slerp_filtered():
     angles = []
     for _ in range(200):
         r = frame.update(x, probe_x, DT)
-        angles.append(rotation_angle(mat_tmul(r, quat_to_mat(frame.target))))
+        angles.append(angle_between(r, so3.to_matrix(frame.target)))
     rc = np.array(r).reshape(3, 3)
     assert rc[2, 2] < -0.9  # z into the body (skin normal is +z here)
     assert rc[:, 0] @ np.array(probe_x) > 0.9  # x along the rib, on the probe's side
@@ -191,4 +176,4 @@ def test_ideal_frame_slerp_step_is_a_rate():
         a.update(x, (1.0, 0.0, 0.0), 0.001)
     for _ in range(10):
         b.update(x, (1.0, 0.0, 0.0), 0.002)
-    assert rotation_angle(mat_tmul(quat_to_mat(a.q), quat_to_mat(b.q))) < 1e-6  # nlerp tail
+    assert angle_between(so3.to_matrix(a.q), so3.to_matrix(b.q)) < 1e-6  # nlerp tail
