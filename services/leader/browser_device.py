@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from schemas import GuiInput
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.device import DeviceReading, Quat, Vec3
 
 STALE_S = 1.0
@@ -69,13 +69,13 @@ class BrowserDevice:
             g0p, g0q, t0p, t0q = self._anchor
             gp, gq = message.position, message.orientation
             position = tuple(t + g - g0 for t, g, g0 in zip(t0p, gp, g0p, strict=True))
-            rotation = quat.multiply(gq, quat.conjugate(g0q))
-            orientation = quat.as_quat(quat.multiply(rotation, t0q))
+            rotation = so3.compose(gq, so3.inverse(g0q))
+            orientation = so3.unit(so3.compose(rotation, t0q))
             self._hold = (position, orientation)
             return DeviceReading(position, orientation, engaged=True, buttons=message.buttons)
         hold = self._hold or self._tcp
         if hold is None:
-            return DeviceReading((0.0, 0.0, 0.0), quat.IDENTITY, engaged=False)
+            return DeviceReading((0.0, 0.0, 0.0), so3.IDENTITY, engaged=False)
         return DeviceReading(hold[0], hold[1], engaged=False)
 
     def render(self, wrench: tuple[float, ...], t_ns: int) -> None:

@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
+from services.geometry.so3 import Quat, Vec3
+
 Wrench = tuple[float, ...]
 
 

@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.vf.cues import CueSynthesiser
 
 Wrench = tuple[float, float, float, float, float, float]
@@ -174,4 +174,4 @@ class ForceRenderer:
 
     def _probe_axis(self) -> tuple[float, float, float]:
         """The probe's axis (TCP z) of the latest state, in the base frame."""
-        return quat.z_axis(quat.as_quat(self._state.tcp_orientation))
+        return so3.z_axis(so3.unit(self._state.tcp_orientation))

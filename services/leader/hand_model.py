@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 
 MAX_STEP_S = 0.1
 """A longer gap (a stalled caller) is integrated as this long: the hand cannot catch up."""
@@ -72,7 +72,7 @@ class HandModel:
 
     def reset(self, position: Sequence[float], orientation: Sequence[float]) -> None:
         self.position = np.asarray(position, dtype=float).copy()
-        self.orientation = quat.as_quat(orientation)
+        self.orientation = so3.unit(orientation)
         self.velocity = np.zeros(3)
         self.angular_velocity = np.zeros(3)
 
@@ -89,7 +89,7 @@ class HandModel:
             return
         imp = self.impedance
         tx, ty, tz = (float(v) for v in intent_position)
-        target_q = quat.as_quat(intent_orientation)
+        target_q = so3.unit(intent_orientation)
         fx, fy, fz, mx, my, mz = (float(v) for v in wrench[:6])
         n = max(1, math.ceil(dt / self._max_dt - 1e-9))
         h = dt / n
@@ -108,11 +108,11 @@ class HandModel:
             vy += g * (k * (ty - py) - b * vy + fy)
             vz += g * (k * (tz - pz) - b * vz + fz)
             px, py, pz = px + h * vx, py + h * vy, pz + h * vz
-            ex, ey, ez = quat.error_rotvec(target_q, q)
+            ex, ey, ez = so3.error_rotvec(target_q, q)
             wx += g_r * (k_r * ex - b_r * wx + mx)
             wy += g_r * (k_r * ey - b_r * wy + my)
             wz += g_r * (k_r * ez - b_r * wz + mz)
-            q = quat.as_quat(quat.multiply(quat.from_rotvec((h * wx, h * wy, h * wz)), q))
+            q = so3.unit(so3.compose(so3.exp((h * wx, h * wy, h * wz)), q))
         self.position = np.array([px, py, pz])
         self.velocity = np.array([vx, vy, vz])
         self.orientation = q

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 
 PEAK_TO_MEAN_SPEED = 1.875
 """ṡ peaks at τ = 1/2 with 15/8 of the mean speed."""
@@ -57,20 +57,20 @@ class MinimumJerkMove:
             raise ValueError("a move needs a positive duration")
         self.p0 = np.asarray(start_position, dtype=float).copy()
         self.p1 = np.asarray(end_position, dtype=float).copy()
-        self.q0 = quat.as_quat(start_orientation)
-        self.q1 = quat.as_quat(end_orientation)
-        self._axis_angle = np.array(quat.to_rotvec(quat.multiply(self.q1, quat.conjugate(self.q0))))
+        self.q0 = so3.unit(start_orientation)
+        self.q1 = so3.unit(end_orientation)
+        self._axis_angle = np.array(so3.log(so3.compose(self.q1, so3.inverse(self.q0))))
         self.t0_s = float(t0_s)
         self.duration_s = float(duration_s)
 
     def _tau(self, t_s: float) -> float:
         return (t_s - self.t0_s) / self.duration_s
 
-    def pose(self, t_s: float) -> tuple[np.ndarray, quat.Quat]:
+    def pose(self, t_s: float) -> tuple[np.ndarray, so3.Quat]:
         s = time_scaling(self._tau(t_s))
         position = self.p0 + s * (self.p1 - self.p0)
-        orientation = quat.multiply(quat.from_rotvec(s * self._axis_angle), self.q0)
-        return position, quat.as_quat(orientation)
+        orientation = so3.compose(so3.exp(s * self._axis_angle), self.q0)
+        return position, so3.unit(orientation)
 
     def velocity(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Linear (m/s) and angular (rad/s, spatial) velocity."""

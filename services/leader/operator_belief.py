@@ -23,7 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.operator_profile import BeliefError, OperatorProfile
 
 Condition = Literal["baseline", "anatomy"]
@@ -47,8 +47,8 @@ class BelievedPoint:
         return np.cross(self.inward_normal, self.rib_direction)
 
     @cached_property
-    def orientation(self) -> quat.Quat:
-        return quat.frame(self.inward_normal, self.rib_direction)
+    def orientation(self) -> so3.Quat:
+        return so3.frame(self.inward_normal, self.rib_direction)
 
 
 def ground_truth_points(arrays: Mapping[str, Any]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -95,12 +95,12 @@ def perturb(
         direction = offset / size if size > 0.0 else u
         offset = min_error_m * direction
     tilt = rng.normal(0.0, error.tilt_sigma_rad, 2)
-    believed_n = np.array(quat.rotate(quat.from_rotvec(tilt[0] * u + tilt[1] * v), n))
+    believed_n = np.array(so3.rotate(so3.exp(tilt[0] * u + tilt[1] * v), n))
     x = np.asarray(rib_direction, dtype=float)
     x = x - (x @ believed_n) * believed_n
     x = _unit(x)
     turn = rng.normal(0.0, error.rib_direction_sigma_rad)
-    believed_x = np.array(quat.rotate(quat.from_rotvec(turn * believed_n), x))
+    believed_x = np.array(so3.rotate(so3.exp(turn * believed_n), x))
     return BelievedPoint(name, p + offset, believed_n, believed_x)
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.device import DeviceReading, Quat, Vec3
 
 
@@ -90,10 +90,10 @@ class ReplayDevice:
             return DeviceReading(c.position, c.orientation, c.engaged, c.buttons)
         tcp_p, tcp_q, ref = self._anchor
         position = tcp_p + (np.asarray(c.position) - np.asarray(ref.position))
-        turn = quat.multiply(
-            quat.as_quat(c.orientation), quat.conjugate(quat.as_quat(ref.orientation))
+        turn = so3.compose(
+            so3.unit(c.orientation), so3.inverse(so3.unit(ref.orientation))
         )
-        orientation = quat.as_quat(quat.multiply(turn, tcp_q))
+        orientation = so3.unit(so3.compose(turn, tcp_q))
         return DeviceReading(
             tuple(float(v) for v in position),  # type: ignore[arg-type]
             orientation,
@@ -108,7 +108,7 @@ class ReplayDevice:
         """Anchor the stream's current sample on the robot's TCP (no jump when re-aligned
         mid-stream after a follower restart)."""
         current = self.commands[self._index]
-        self._anchor = (np.asarray(position, dtype=float), quat.as_quat(orientation), current)
+        self._anchor = (np.asarray(position, dtype=float), so3.unit(orientation), current)
         self._aligned = True
 
     def close(self) -> None:

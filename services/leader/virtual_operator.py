@@ -32,7 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.device import DeviceReading
 from services.leader.hand_drift import HandDrift
 from services.leader.hand_model import HandModel
@@ -137,7 +137,7 @@ class VirtualOperator:
     ) -> None:
         """The follower's TCP pose and measured external wrench (base frame). The skin pushes
         the probe back along −z, so the contact force is −f · z_tcp."""
-        axis = np.array(quat.z_axis(quat.as_quat(tcp_orientation)))
+        axis = np.array(so3.z_axis(so3.unit(tcp_orientation)))
         self._tcp_axis = axis
         self._measured_force = float(-(np.asarray(wrench[:3], dtype=float) @ axis))
 
@@ -149,7 +149,7 @@ class VirtualOperator:
     def align(self, position: Sequence[float], orientation: Sequence[float]) -> None:
         self.mapping.index(position, orientation, self.hand.position, self.hand.orientation)
         self.intent_position = np.asarray(position, dtype=float).copy()
-        self.intent_orientation = quat.as_quat(orientation)
+        self.intent_orientation = so3.unit(orientation)
         self._enter("idle")
         self._point = None
         self._aligned = True
@@ -225,7 +225,7 @@ class VirtualOperator:
         skin (the intent is deeper than the skin while pressing); returns when it ends."""
         if self._press is not None:
             distance_m += max(0.0, self._press.depth_m)
-        axis = np.array(quat.z_axis(self.intent_orientation))
+        axis = np.array(so3.z_axis(self.intent_orientation))
         move = self._move_to(t, self.intent_position - distance_m * axis, self.intent_orientation)
         return move.t0_s + move.duration_s
 
@@ -277,8 +277,8 @@ class VirtualOperator:
             self._tilt_sign = self._search.tilt_sign
             self._state = "hold" if self._search.mode == "hold" else "search"
         # turned about the probe's own z, slid along its (turned) y, rocked about that y
-        turned = quat.multiply(point.orientation, quat.from_rotvec((0.0, 0.0, turn)))
-        across = np.array(quat.rotate(turned, (0.0, 1.0, 0.0)))
+        turned = so3.compose(point.orientation, so3.exp((0.0, 0.0, turn)))
+        across = np.array(so3.rotate(turned, (0.0, 1.0, 0.0)))
         self.intent_position = point.position + offset * across + depth * point.inward_normal
-        rock = quat.from_rotvec((0.0, angle, 0.0))
-        self.intent_orientation = quat.as_quat(quat.multiply(turned, rock))
+        rock = so3.exp((0.0, angle, 0.0))
+        self.intent_orientation = so3.unit(so3.compose(turned, rock))

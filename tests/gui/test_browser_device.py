@@ -8,8 +8,8 @@ import math
 import numpy as np
 
 import schemas as s
+from services.geometry import so3
 from services.leader.browser_device import BrowserDevice
-from services.leader.quaternions import from_rotvec, multiply
 from services.site.sequence_tracker import SeqVerdict
 from services.site.site import Received
 
@@ -56,11 +56,11 @@ def test_engaging_does_not_jump_and_motion_is_relative() -> None:
     first = device.read(0)
     assert first.engaged and np.allclose(first.position, TCP_P)
     assert np.allclose(first.orientation, TCP_Q, atol=1e-6)
-    turn = from_rotvec((0.0, 0.0, 0.1))
-    inputs.put((0.51, 0.2, 0.88), multiply(turn, gizmo_q), clutch=True)
+    turn = so3.exp((0.0, 0.0, 0.1))
+    inputs.put((0.51, 0.2, 0.88), so3.compose(turn, gizmo_q), clutch=True)
     moved = device.read(1)
     assert np.allclose(moved.position, (0.86, 0.0, 0.38))
-    expected = multiply(turn, TCP_Q)
+    expected = so3.compose(turn, TCP_Q)
     assert abs(sum(a * b for a, b in zip(moved.orientation, expected, strict=True))) > 1 - 1e-9
     assert device.engagements == 1
 

@@ -8,11 +8,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.force_rendering import ForceRenderer, RenderingParams, delay_gain
 
 MS = 1_000_000
-PROBE_ALONG_X = quat.from_rotvec((0.0, math.pi / 2, 0.0))  # TCP z along base +x
+PROBE_ALONG_X = so3.exp((0.0, math.pi / 2, 0.0))  # TCP z along base +x
 
 
 def state(wrench=(0.0,) * 6, orientation=PROBE_ALONG_X):
@@ -54,7 +54,7 @@ def test_the_vibration_is_80_hz_045_n_along_the_probe_axis_only_while_active():
     spectrum = np.abs(np.fft.rfft(on[:, 0]))
     assert np.fft.rfftfreq(1000, 0.001)[np.argmax(spectrum)] == pytest.approx(80.0)
     # the axis follows the probe: a probe along base z vibrates along z
-    along_z = run(renderer, 50, state(orientation=quat.IDENTITY), vf(position=True), start=1500)
+    along_z = run(renderer, 50, state(orientation=so3.IDENTITY), vf(position=True), start=1500)
     np.testing.assert_allclose(along_z[:, :2], 0.0, atol=1e-12)
     assert np.abs(along_z[:, 2]).max() > 0.4
 

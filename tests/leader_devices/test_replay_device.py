@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from schemas import LeaderCommand, encode, encoding_for
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.leader_recording import read_leader_commands
 from services.leader.replay_device import RecordedCommand, ReplayDevice
 from services.recorder.mcap_sink import McapSink
@@ -18,7 +18,7 @@ KEY = "pleura/rec/leader/cmd"
 
 
 def pose(i: int) -> tuple[tuple, tuple]:
-    return (0.5 + 0.001 * i, 0.0, 0.4), quat.from_rotvec((0.0, 0.002 * i, 0.0))
+    return (0.5 + 0.001 * i, 0.0, 0.4), so3.exp((0.0, 0.002 * i, 0.0))
 
 
 def write(path, n=200, epoch=7, seq0=1, t0=10**9, sim=False, sink=None, finish=True):
@@ -67,18 +67,18 @@ def test_the_replay_plays_the_stream_by_its_timestamps_realigned_on_the_tcp(tmp_
     write(tmp_path / "c.mcap")
     device = ReplayDevice(read_leader_commands(tmp_path / "c.mcap"))
     assert not device.read(0).engaged  # not aligned yet: nothing to command
-    tcp_p, tcp_q = (0.6, 0.1, 0.3), quat.from_rotvec((0.0, math.pi / 2, 0.0))
+    tcp_p, tcp_q = (0.6, 0.1, 0.3), so3.exp((0.0, math.pi / 2, 0.0))
     device.align(tcp_p, tcp_q)
     start = 123 * MS
     first = device.read(start)
     np.testing.assert_allclose(first.position, tcp_p, atol=1e-12)
-    assert abs(quat.dot(first.orientation, tcp_q)) == pytest.approx(1.0)
+    assert so3.angle_between(first.orientation, tcp_q) < 2.8e-3
     played = [device.read(start + k * MS + MS // 2) for k in range(250)]
     xs = np.array([r.position[0] for r in played])
     np.testing.assert_allclose(xs[:200], 0.6 + 0.001 * np.arange(200), atol=1e-12)
     np.testing.assert_allclose(xs[200:], xs[199])  # the last pose is held
     assert device.finished
-    turn = quat.to_rotvec(quat.multiply(played[100].orientation, quat.conjugate(tcp_q)))
+    turn = so3.log(so3.compose(played[100].orientation, so3.inverse(tcp_q)))
     np.testing.assert_allclose(turn, (0.0, 0.2, 0.0), atol=1e-9)
     assert [r.buttons for r in played[:4]] == [0, 1, 2, 0]
 
@@ -86,11 +86,11 @@ def test_the_replay_plays_the_stream_by_its_timestamps_realigned_on_the_tcp(tmp_
 def test_absolute_replay_rate_and_loop():
     commands = [RecordedCommand(i * MS, pose(i)[0], pose(i)[1], True) for i in range(100)]
     device = ReplayDevice(commands, absolute=True, rate=2.0)
-    device.align((9.0, 9.0, 9.0), quat.IDENTITY)
+    device.align((9.0, 9.0, 9.0), so3.IDENTITY)
     device.read(0)
     np.testing.assert_allclose(device.read(10 * MS).position, pose(20)[0])
     looped = ReplayDevice(commands, absolute=True, loop=True)
-    looped.align((0.0, 0.0, 0.0), quat.IDENTITY)
+    looped.align((0.0, 0.0, 0.0), so3.IDENTITY)
     looped.read(0)
     np.testing.assert_allclose(looped.read(105 * MS).position, pose(5)[0])
     with pytest.raises(ValueError):

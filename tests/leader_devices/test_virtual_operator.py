@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 from services.leader.force_rendering import ForceRenderer, RenderingParams
 from services.leader.operator_belief import OperatorBelief
 from services.leader.operator_profile import preset
@@ -28,7 +28,7 @@ def still(profile):
     return dataclasses.replace(profile, tremor_rms_m=0.0, drift_std_m=0.0)
 
 
-@pytest.mark.parametrize("view", [(1.0, 0.0, 0.0, 0.0), quat.from_rotvec((0.0, 0.0, 1.2))])
+@pytest.mark.parametrize("view", [(1.0, 0.0, 0.0, 0.0), so3.exp((0.0, 0.0, 1.2))])
 def test_the_operators_hand_yields_to_a_rendered_force(view):
     profile = still(preset("expert"))
     belief = OperatorBelief.baseline({"p": (POINT, NORMAL)}, profile, seed=0)
@@ -52,7 +52,7 @@ def test_a_rendered_torque_turns_the_hand_toward_it():
     for k in range(3000):
         reading = op.read(k * MS)
         op.render((0.0, 0.0, 0.0, *torque), k * MS)
-    turn = quat.to_rotvec(quat.multiply(reading.orientation, quat.conjugate(START_Q)))
+    turn = so3.log(so3.compose(reading.orientation, so3.inverse(START_Q)))
     np.testing.assert_allclose(turn, torque / profile.hand.rot_stiffness_nm_per_rad, atol=1e-4)
 
 

@@ -17,7 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from services.leader import quaternions as quat
+from services.geometry import so3
 
 
 @dataclass
@@ -53,7 +53,7 @@ class ToyFollower:
     def step(self, position, orientation) -> SimpleNamespace:
         """One control cycle with the leader's latest reference; returns the state the
         leader sees (delayed when delay_steps > 0)."""
-        self._to_robot.append((np.asarray(position, float), quat.as_quat(orientation)))
+        self._to_robot.append((np.asarray(position, float), so3.unit(orientation)))
         while len(self._to_robot) > self.delay_steps + 1:
             self._to_robot.popleft()
         ref_p, ref_q = self._to_robot[0]
@@ -78,7 +78,7 @@ class ToyFollower:
     def tilt_rad(self) -> float:
         """The pleural line's tilt in the image: the probe's rotation about its y away from
         the skin normal, plus the pleura's own tilt."""
-        m = np.array(quat.to_matrix(self.tcp_orientation))
+        m = so3.to_matrix_array(self.tcp_orientation)
         z, y = m[:, 2], m[:, 1]
         n = self.inward_normal - (self.inward_normal @ y) * y
         return float(math.atan2(np.cross(n, z) @ y, z @ n)) + self.tilt_offset_rad
