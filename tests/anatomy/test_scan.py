@@ -9,7 +9,7 @@ from services.anatomy.capture.cloud_merge import merge_clouds
 from services.anatomy.capture.depth_projection import capture_points
 from services.anatomy.capture.scan_preparation import BadCaptures, person_cloud, prepare_scan
 from services.anatomy.capture.segmentation import GeometricPersonSegmenter, NoPersonFound
-from services.anatomy.fit.rotation_vectors import matrix_to_rotvec_np, rotvec_to_matrix_np
+from services.geometry import so3
 
 
 def test_segmentation_keeps_the_person_and_drops_the_background(capture):
@@ -47,7 +47,7 @@ def test_icp_recovers_an_injected_extrinsic_error(capture, subject):
     shared = np.asarray(cap0.extrinsics).reshape(4, 4) @ np.linalg.inv(capture.true_extrinsics[0])
     clean = cap1.model_copy(update={"extrinsics": (shared @ true1).ravel().tolist()})
     injected = np.eye(4)
-    injected[:3, :3] = rotvec_to_matrix_np(np.radians(1.0) * np.array([0.3, 0.9, 0.3]) / 1.0)
+    injected[:3, :3] = so3.to_matrix_array(so3.exp(np.radians(1.0) * np.array([0.3, 0.9, 0.3])))
     injected[:3, 3] = [0.012, -0.014, 0.008]
     moved = clean.model_copy(update={"extrinsics": (injected @ shared @ true1).ravel().tolist()})
     merge = merge_clouds([reference, person_cloud(moved, segmenter)])
@@ -55,7 +55,7 @@ def test_icp_recovers_an_injected_extrinsic_error(capture, subject):
     before = _chest_residual_mm(np.linalg.inv(injected), torso)
     residual = merge.corrections[1] @ injected
     after = _chest_residual_mm(residual, torso)
-    angle = np.degrees(np.linalg.norm(matrix_to_rotvec_np(residual[:3, :3])))
+    angle = np.degrees(np.linalg.norm(so3.matrix_log(residual[:3, :3].ravel().tolist())))
     assert before > 15.0
     assert after < 8.0 and after < before / 3, (before, after)
     assert angle < 0.5

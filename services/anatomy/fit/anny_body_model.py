@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from services.anatomy.fit.body_model import BodyOutput, BodyParameters
-from services.anatomy.fit.rotation_vectors import rotation_between, rotvec_to_matrix
+from services.geometry.so3_torch import exp_torch, rotation_between
 
 POSE_BONES: tuple[str, ...] = (
     "spine04",
@@ -116,7 +116,7 @@ class AnnyBodyModel:
     def _bone_deltas(self, pose: torch.Tensor | None) -> torch.Tensor:
         deltas = self._t_pose.clone()
         if pose is not None:
-            refined = rotvec_to_matrix(pose) @ deltas[0, self._pose_index, :3, :3]
+            refined = exp_torch(pose) @ deltas[0, self._pose_index, :3, :3]
             deltas = deltas.index_put(
                 (torch.tensor([0]), self._pose_index),
                 torch.cat(
@@ -136,7 +136,7 @@ class AnnyBodyModel:
         return self._anny(pose_parameters=self._bone_deltas(pose), phenotype_kwargs=phenotypes)
 
     def _placement(self, params: BodyParameters) -> tuple[torch.Tensor, torch.Tensor]:
-        rotation = rotvec_to_matrix(params.global_rotation) @ self._canonical
+        rotation = exp_torch(params.global_rotation) @ self._canonical
         return rotation, params.translation
 
     def place(self, points_anny: torch.Tensor, params: BodyParameters) -> torch.Tensor:

@@ -22,7 +22,7 @@ from services.anatomy.capture.patient_placement import (
     FLOOR_Z_M,
     WALL_X_M,
 )
-from services.anatomy.fit.rotation_vectors import rotvec_to_matrix_np
+from services.geometry.so3_torch import exp_array
 
 WIDTH, HEIGHT = 640, 480
 FOCAL_PX = 420.0
@@ -105,7 +105,7 @@ def perturbation(rng: np.random.Generator, translation_m: float, rotation_deg: f
     direction = rng.normal(size=3)
     direction /= np.linalg.norm(direction)
     error = np.eye(4)
-    error[:3, :3] = rotvec_to_matrix_np(axis * np.radians(rotation_deg))
+    error[:3, :3] = exp_array(axis * np.radians(rotation_deg))
     error[:3, 3] = direction * translation_m
     return error
 

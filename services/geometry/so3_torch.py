@@ -1,4 +1,12 @@
-"""Rotation vectors to matrices in torch and numpy (Rodrigues), safe at zero angle."""
+"""SO(3) in torch, where the body fit needs gradients: the exponential of rotation vectors.
+
+`exp_torch` is Rodrigues' formula on (..., 3) tensors, differentiable through zero angle
+(the fit's pose and global rotation start there). `exp_array` evaluates the same torch
+arithmetic on numpy arrays, and `rotation_between` builds on it: the simulated captures'
+calibration errors and the fit's rib-cage correction use them, so they round as they always
+have (the fit, and every exam on its model, depend on those bits). The plain-float
+rotations are `so3`'s.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +14,7 @@ import numpy as np
 import torch
 
 
-def rotvec_to_matrix(rotvec: torch.Tensor) -> torch.Tensor:
+def exp_torch(rotvec: torch.Tensor) -> torch.Tensor:
     """(..., 3) rotation vectors to (..., 3, 3) matrices, differentiable through zero."""
     theta_sq = (rotvec * rotvec).sum(-1, keepdim=True)
     theta = torch.sqrt(theta_sq + 1e-12)
@@ -23,8 +31,9 @@ def rotvec_to_matrix(rotvec: torch.Tensor) -> torch.Tensor:
     return eye + a[..., None] * k + b[..., None] * (k @ k)
 
 
-def rotvec_to_matrix_np(rotvec: np.ndarray) -> np.ndarray:
-    return rotvec_to_matrix(torch.as_tensor(np.asarray(rotvec, dtype=np.float64))).numpy()
+def exp_array(rotvec: np.ndarray) -> np.ndarray:
+    """`exp_torch` of a float64 numpy array, as a numpy array."""
+    return exp_torch(torch.as_tensor(np.asarray(rotvec, dtype=np.float64))).numpy()
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -40,11 +49,5 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         perp = np.cross(a, [1.0, 0.0, 0.0])
         if np.linalg.norm(perp) < 1e-6:
             perp = np.cross(a, [0.0, 1.0, 0.0])
-        return rotvec_to_matrix_np(perp / np.linalg.norm(perp) * np.pi)
-    return rotvec_to_matrix_np(axis / s * np.arctan2(s, c))
-
-
-def matrix_to_rotvec_np(matrix: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_matrix(matrix).as_rotvec()
+        return exp_array(perp / np.linalg.norm(perp) * np.pi)
+    return exp_array(axis / s * np.arctan2(s, c))
