@@ -17,13 +17,13 @@ from pydantic import BaseModel, ValidationError
 from schemas import errors
 from schemas.base import SCHEMA_FIELD, VERSION_FIELD, Message, schema_class
 from schemas.bulk_array import to_wire
-from schemas.fast_decoder import fast_decoder
 
 M = TypeVar("M", bound=Message)
 
 pack_fields = functools.partial(ormsgpack.packb, option=ormsgpack.OPT_SERIALIZE_NUMPY)
 """The bytes of a wire map (the fields plus SCHEMA_FIELD and VERSION_FIELD). A C partial,
-so the 1 kHz senders that fill the map themselves (`Publisher.send`) pay no Python call."""
+so the 1 kHz senders that fill the map themselves (`Publisher.send_fields`) pay no Python
+call."""
 
 pack_plain_fields = ormsgpack.packb
 """`pack_fields` for maps of plain Python values only (TypeError on a numpy value). Without
@@ -95,17 +95,9 @@ def _resolve(name: Any, version: Any) -> type[Message]:
 
 
 def decode(payload: bytes | bytearray | memoryview, expected: type[M] | None = None) -> M | Message:
-    """Decode and validate a payload; raise the specific `PayloadError` on failure.
-
-    With `expected` given, flat schemas first try the fast C path (fast_decoder.py); any
-    payload it refuses is decided here by pydantic.
-    """
-    if expected is not None and not expected.HAS_BULK:
-        fast = fast_decoder(expected)
-        if fast is not None:
-            message = fast.decode(payload)
-            if message is not None:
-                return message
+    """Decode and validate a payload into its pydantic message; raise the specific
+    `PayloadError` on failure. (A site's subscriptions decode flat schemas in C first:
+    fast_decoder.py.)"""
     fields = _unpack(payload)
     name = fields.pop(SCHEMA_FIELD, None)
     version = fields.pop(VERSION_FIELD, None)

@@ -1,13 +1,21 @@
-"""A fast accept-path for flat 1 kHz messages, compiled from the pydantic models.
+"""Flat 1 kHz messages decoded in C, into a read-only twin of their pydantic model.
 
-At 1 kHz, with cold caches between cycles, pydantic's validation of a FollowerState costs
-20–25 µs here, most of the transport's budget. For flat messages (numbers, bools, strings,
-literals, fixed vectors, number lists) this module derives a msgspec TypedDict with the same
-fields and constraints from the model itself and decodes and validates in C. Finite floats
-become the bounds ±float max, which NaN and ±inf fail.
+Why: at 1 kHz, with caches gone cold between two samples, pydantic's validation of a
+FollowerState costs 20–25 µs here, and building a model instance through pydantic's public
+constructors (`model_construct`, `model_copy`) costs 4–8 µs more: most of the transport's
+budget. For flat messages (numbers, bools, strings, literals, fixed vectors, number lists)
+this module generates, from each pydantic model, a frozen msgspec Struct with the same
+fields, the same constraints and the same class constants (its *twin*), and msgspec decodes
+a payload straight into it: parsing, validation and the instance in one C call. Finite
+floats become the bounds ±float max, which NaN and ±inf fail; the schema tag (`_schema`,
+`_v`) must be the model's own, exactly.
 
-It only ever *accepts*: any payload msgspec refuses goes through the pydantic path, which
-accepts it or raises the specific error. Tests check that both paths agree.
+A twin reads like its model (`state.tcp_position`, `state.SCHEMA`, `state.SIM_TIMED`); it
+cannot be changed, and `to_model()` gives the pydantic message where one is needed.
+
+It only ever *accepts*: any payload msgspec refuses goes to pydantic, which accepts it (the
+twin is then built from pydantic's model) or raises the specific `PayloadError`. Tests check
+that both paths agree.
 """
 
 from __future__ import annotations
@@ -15,17 +23,24 @@ from __future__ import annotations
 import sys
 import types
 import typing
-from typing import Annotated, Any, Literal, NotRequired, TypedDict
+from collections.abc import Callable
+from typing import Annotated, Any, Literal
 
 import msgspec
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from schemas.base import SCHEMA_FIELD, VERSION_FIELD
-from schemas.wire_map import blank_map
+from schemas.base import SCHEMA_FIELD, VERSION_FIELD, Message
+from schemas.codec import decode as decode_with_pydantic
 
 FLOAT_MAX = sys.float_info.max
+
+FAST_REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
+"""What `FastDecoder.decode_fast` raises for a payload pydantic must decide."""
+
+TAG_ATTRIBUTES = ("wire_schema", "wire_version")
+"""A twin's attributes for the payload's `_schema` and `_v` (checked by msgspec)."""
 
 
 def _metadata(meta: list[Any]) -> dict[str, Any]:
@@ -77,104 +92,97 @@ def _translate(annotation: Any, meta: list[Any]) -> Any:
     raise TypeError(f"no fast path for {annotation!r}")
 
 
-# A model's instance state lives in BaseModel's four slots. Setting them through their
-# descriptors, bound once, builds an instance without a lookup along the model's MRO per
-# slot: cold, between two 1 kHz samples, those lookups cost more than msgspec's decoding.
-# (The site's receive path builds instances inline, with these: FastDecoder.decode's steps.)
-new_instance = object.__new__
-set_dict = BaseModel.__dict__["__dict__"].__set__
-set_fields_set = BaseModel.__dict__["__pydantic_fields_set__"].__set__
-set_extra = BaseModel.__dict__["__pydantic_extra__"].__set__
-set_private = BaseModel.__dict__["__pydantic_private__"].__set__
-
-FAST_REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
-"""What `FastDecoder.decode_values` raises for a payload the slow path must decide."""
+def _to_model(twin: Any) -> Message:
+    """The validated pydantic message of a twin."""
+    model = type(twin).MODEL
+    return model.model_validate({name: getattr(twin, name) for name in model.model_fields})
 
 
 class FastDecoder:
-    """Decodes one schema's payloads straight into its pydantic model, or returns None.
+    """Decodes one flat schema's payloads into its twin (see the module's docstring)."""
 
-    msgspec decodes the payload into a plain dict (a TypedDict: the dict the model's
-    `__dict__` becomes, with no intermediate object). A payload that carries every field, as
-    pleura's senders send them, needs nothing more; one that leaves defaulted fields out has
-    them filled in the model's field order."""
-
-    def __init__(
-        self,
-        model: type[BaseModel],
-        typed_dict: type,
-        template: dict[str, Any],
-        factories: dict[str, Any],
-    ):
+    def __init__(self, model: type[Message], twin: type[msgspec.Struct]) -> None:
         self.model = model
-        self.decode_values = msgspec.msgpack.Decoder(typed_dict).decode
-        """The payload's validated fields and schema tag, as a dict (raises FAST_REFUSED)."""
-        self.count = len(template)
-        self.fields_set = set(template)
-        """Every instance built here has every field set, and pydantic only ever adds a
-        name to it (on assignment): one set serves them all, where a copy per sample would
-        cost about a microsecond, cold."""
-        self._template = template
-        self._factories = factories
+        self.twin = twin
+        """The frozen msgspec Struct: the model's fields, then the two schema tags."""
+        self.decode_fast: Callable[[bytes], Any] = msgspec.msgpack.Decoder(twin).decode
+        """The payload's validated twin, in one C call (raises FAST_REFUSED)."""
+        self._tags = dict(zip(TAG_ATTRIBUTES, (model.SCHEMA, model.VERSION), strict=True))
 
     @classmethod
-    def compile(cls, model: type[BaseModel]) -> FastDecoder | None:
+    def compile(cls, model: type[Message]) -> FastDecoder | None:
+        """The decoder for `model`, or None when a field has no fast equivalent."""
         schema, version = getattr(model, "SCHEMA", None), getattr(model, "VERSION", None)
         if not isinstance(schema, str) or not isinstance(version, str):
             return None
         if model.__pydantic_post_init__ is not None or model.__private_attributes__:
-            return None  # an instance built here would skip them
-        # The payload's schema tag, checked by msgspec in C: any other name or version (an
-        # older minor one included) is the slow path's to accept or explain.
-        keys: dict[str, Any] = {SCHEMA_FIELD: Literal[schema], VERSION_FIELD: Literal[version]}
-        # The fill template: the sender's blank map without its tag. Its REQUIRED places are
-        # always overwritten: msgspec requires those fields, and factories fill the others.
-        blank, factories = blank_map(model)
-        template = {name: blank[name] for name in model.model_fields}
+            return None  # a twin would skip them
+        fields: list[tuple[Any, ...]] = []
         for name, info in model.model_fields.items():
-            if info.alias not in (None, name) or name in keys:
+            if info.alias not in (None, name) or name in TAG_ATTRIBUTES:
                 return None
-            if isinstance(template[name], (list, dict, set)):
-                return None  # shared by every instance: the model copies it, this would not
             try:
                 kind = _translate(info.annotation, list(info.metadata))
             except TypeError:
                 return None
-            keys[name] = kind if info.is_required() else NotRequired[kind]
-        typed_dict = TypedDict(f"Fast{model.__name__}", keys)  # type: ignore[operator]
-        return cls(model, typed_dict, template, dict(factories))
+            if info.default_factory is not None:
+                fields.append((name, kind, msgspec.field(default_factory=info.default_factory)))
+            elif info.is_required():
+                fields.append((name, kind))
+            elif isinstance(info.default, (list, dict, set)):
+                return None  # one default shared by every twin: leave it to the model
+            else:
+                fields.append((name, kind, info.default))
+        # The schema tag, checked by msgspec in C: any other name or version (an older
+        # minor one included) is pydantic's to accept or explain.
+        fields.append(("wire_schema", Literal[schema], msgspec.field(name=SCHEMA_FIELD)))
+        fields.append(("wire_version", Literal[version], msgspec.field(name=VERSION_FIELD)))
+        constants = {
+            "SCHEMA": schema,
+            "VERSION": version,
+            "HAS_BULK": False,
+            "SIM_TIMED": bool(getattr(model, "SIM_TIMED", False)),
+            "MODEL": model,
+            "to_model": _to_model,
+        }
+        twin = msgspec.defstruct(
+            f"{model.__name__}Twin",
+            fields,
+            kw_only=True,  # fields keep the model's order, defaults or not
+            frozen=True,  # read-only, as a received message should be
+            gc=False,  # flat values only: nothing for the cycle collector to find
+            namespace=constants,
+            module=__name__,
+        )
+        return cls(model, twin)
 
-    def decode(self, payload: bytes) -> BaseModel | None:
-        """The validated model, or None when the slow path must decide (a schema tag other
-        than the model's own, exactly, included)."""
+    def twin_of(self, message: BaseModel) -> Any:
+        """The twin of a message pydantic accepted (the tag is the model's own)."""
+        return self.twin(**dict(message), **self._tags)
+
+    def decode(self, payload: bytes) -> Any:
+        """The twin of any valid payload: msgspec's, or built from what pydantic accepts of
+        what msgspec refuses; raises the specific PayloadError otherwise."""
         try:
-            values = self.decode_values(payload)
+            return self.decode_fast(payload)
         except FAST_REFUSED:
-            return None
-        del values[SCHEMA_FIELD], values[VERSION_FIELD]
-        if len(values) != self.count:
-            values = self.filled(values)
-        instance = new_instance(self.model)
-        set_dict(instance, values)
-        set_fields_set(instance, self.fields_set)
-        set_extra(instance, None)
-        set_private(instance, None)
-        return instance
-
-    def filled(self, values: dict[str, Any]) -> dict[str, Any]:
-        """`values` with the defaulted fields a payload left out, in the model's order."""
-        filled = self._template.copy()
-        for name, factory in self._factories.items():
-            if name not in values:
-                filled[name] = factory()
-        filled.update(values)
-        return filled
+            return self.twin_of(decode_with_pydantic(payload, self.model))
 
 
-_CACHE: dict[type[BaseModel], FastDecoder | None] = {}
+_CACHE: dict[type[Message], FastDecoder | None] = {}
 
 
-def fast_decoder(model: type[BaseModel]) -> FastDecoder | None:
+def fast_decoder(model: type[Message]) -> FastDecoder | None:
+    """The FastDecoder of a flat schema, or None (bulk arrays, nested models: pydantic)."""
     if model not in _CACHE:
-        _CACHE[model] = FastDecoder.compile(model)
+        _CACHE[model] = None if model.HAS_BULK else FastDecoder.compile(model)
     return _CACHE[model]
+
+
+def decode_received(payload: bytes, expected: type[Message] | None) -> Any:
+    """A payload as a site delivers it: the twin of a flat schema, the pydantic message of
+    any other (or of any schema, with `expected` None); raises the specific PayloadError."""
+    fast = fast_decoder(expected) if expected is not None else None
+    if fast is None:
+        return decode_with_pydantic(payload, expected)
+    return fast.decode(payload)

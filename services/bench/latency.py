@@ -39,11 +39,12 @@ def _sender(port: int, rate_hz: float, ready: Any, done: Any, results: Any) -> N
     options = TransportOptions(connect=[f"tcp/127.0.0.1:{port}"], listen=["tcp/127.0.0.1:0"])
     with Site("leader", SESSION, options, stats_period_s=0, rt_priority=20) as site:
         publisher = site.publisher(site.keys.leader_cmd, LeaderCommand)
-        fields = {"position": (0.55, 0.01, 0.42), "orientation": (1.0, 0.0, 0.0, 0.0)}
+        command = publisher.fields()
+        command.update(position=(0.55, 0.01, 0.42), orientation=(1.0, 0.0, 0.0, 0.0))
         loop = FixedRateLoop(int(1e9 / rate_hz), site.clock)
         threading.Thread(target=lambda: (done.wait(), loop.stop()), daemon=True).start()
         ready.set()
-        stats = loop.run(lambda k, deadline: publisher.send(**fields))
+        stats = loop.run(lambda k, deadline: publisher.send_fields(command.copy()))
         figures = stats.as_dict()
         figures["timer"] = _timer_figures(site)
         results.put(figures)

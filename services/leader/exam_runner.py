@@ -70,6 +70,7 @@ class ExamRunner:
         self._next_ns: int | None = None
         self._last_ns: int | None = None
         self._result_pub = site.publisher(site.keys.exam_result, ExamResult, StreamKind.EVENT)
+        self._events = site.publisher(site.keys.exam_events, ExamEvent, StreamKind.EVENT)
         site.subscribe(site.keys.exam_events, ExamEvent, self._on_event)
 
     # -- delivery thread: only record, never act ---------------------------------------
@@ -137,7 +138,10 @@ class ExamRunner:
 
     def _publish(self, events: list[ProtocolEvent]) -> None:
         for event in events:
-            self.site.event(event.kind, detail=event.detail, point=event.point, **event.values)
+            self._events.publish(
+                site=self.site.name, kind=event.kind, detail=event.detail, point=event.point,
+                values=dict(event.values), sim_time_ns=self.site.sim_time_ns(),
+            )  # fmt: skip
             log.info("%s %s at %.1f s", event.kind, event.point or "", event.t_s)
             if event.kind == "exam.point_started" and self.operator is not None:
                 self.operator.start_point(event.point)

@@ -1,11 +1,11 @@
 """Run-time control of a site's injected network model through a queryable.
 
-Server side (`answer_network_query`, declared by every Site on
-`pleura/{session}/net/{site}/control`): a get with no payload returns the site's
-NetworkSettings; a get whose payload is an encoded NetworkSettings, a JSON list of
-LatencyRule objects or a JSON object `{"rules": [...]}` replaces the rules (the next sample
-sees them), republishes the settings on `.../net/{site}/settings` (so recordings carry every
-change) and returns them. A delay sweep therefore needs no restart.
+Server side (`answer_network_query`: every site answers it on
+`pleura/{session}/net/{site}/control`, see settings_and_statistics): a get with no payload
+returns the site's NetworkSettings; a get whose payload is an encoded NetworkSettings, a
+JSON list of LatencyRule objects or a JSON object `{"rules": [...]}` replaces the rules (the
+next sample sees them), republishes the settings on `.../net/{site}/settings` (so
+recordings carry every change) and returns them. A delay sweep therefore needs no restart.
 
 Client side (`get_network_settings`, `set_network_rules`): what `pleura net get|set`, tests
 and benchmarks call.
@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from typing import TYPE_CHECKING
+from collections.abc import Callable
 
 import zenoh
 from pydantic import TypeAdapter, ValidationError
@@ -30,9 +30,7 @@ from schemas import (
     encode,
     encoding_for,
 )
-
-if TYPE_CHECKING:
-    from services.site.site import Site
+from services.site.network_injector import NetworkInjector
 
 log = logging.getLogger("pleura.net")
 
@@ -59,22 +57,31 @@ def rules_payload(rules: list[LatencyRule]) -> bytes:
     return json.dumps({"rules": [r.model_dump(mode="json") for r in rules]}).encode()
 
 
-def answer_network_query(site: Site, query: zenoh.Query) -> None:
+def answer_network_query(
+    query: zenoh.Query,
+    reply_key: str,
+    injector: NetworkInjector,
+    *,
+    check_rules: Callable[[list[LatencyRule]], None],
+    settings: Callable[[], NetworkSettings],
+    changed: Callable[[], None],
+) -> None:
+    """Answer one control query on `reply_key` for `injector`: set the rules it carries, if
+    any, once `check_rules` let them pass (ValueError: refused), and call `changed` (which
+    republishes the settings); reply with `settings()`."""
     payload = query.payload.to_bytes() if query.payload is not None else b""
     if payload:
         try:
             rules = parse_rules(payload)
-            site.check_rules_for_clock(rules)
-            site.injector.set_rules(rules)
+            check_rules(rules)
+            injector.set_rules(rules)
         except (PayloadError, ValidationError, ValueError) as exc:
             query.reply_err(f"bad network settings: {exc}")
             return
-        log.info("network rules of %s set to %s", site.name, rules)
-        site.publish_network_settings()
+        log.info("network rules on %s set to %s", reply_key, rules)
+        changed()
     query.reply(
-        site.keys.net_control(site.name),
-        encode(site.network_settings()),
-        encoding=zenoh.Encoding(encoding_for(NetworkSettings)),
+        reply_key, encode(settings()), encoding=zenoh.Encoding(encoding_for(NetworkSettings))
     )
 
 

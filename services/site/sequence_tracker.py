@@ -44,8 +44,8 @@ class SequenceTracker:
     def __init__(self, max_epochs: int = 16) -> None:
         self.last_by_epoch: OrderedDict[int, int] = OrderedDict()
         """Last accepted sequence number per sender epoch. Read-only outside this class,
-        except for the in-order case that `Subscription._deliver` handles inline (as `check`
-        would: store seq, count it received)."""
+        except for the in-order case that `fast_path.SampleReceiver._deliver` handles
+        inline (as `check` would: store seq, count it received)."""
         self._max_epochs = max_epochs
         self.received = 0
         self.lost = 0

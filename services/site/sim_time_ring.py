@@ -18,8 +18,9 @@ from typing import Generic, TypeVar
 
 import zenoh
 
-from schemas import Message, PayloadError, decode
+from schemas import Message, PayloadError
 from schemas.batch import payloads_in
+from schemas.fast_decoder import decode_received
 
 log = logging.getLogger("pleura.site")
 
@@ -54,7 +55,7 @@ class SimTimeRing(Generic[M]):
         """Simulated time and message of the i-th raw sample (-1, None: it does not decode
         or has no simulated time)."""
         try:
-            message = decode(self._raw[i], self.cls)
+            message = decode_received(self._raw[i], self.cls)
         except PayloadError as exc:
             self._count_invalid(exc)
             return -1, None

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from schemas import FollowerState, UltrasoundFrame
+from schemas import ExamEvent, FollowerState, UltrasoundFrame
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
 from services.site.sim_time_ring import SimTimeRing
@@ -63,6 +63,7 @@ class UltrasoundSite:
             else None
         )
         self._frames = site.publisher(site.keys.follower_us, UltrasoundFrame, StreamKind.BULK)
+        self._events = site.publisher(site.keys.exam_events, ExamEvent, StreamKind.EVENT)
         site.extra_statistics = self.loop.link_statistics_fields
         self.synthesis_ns: list[int] = []
         self.published = 0
@@ -113,12 +114,17 @@ class UltrasoundSite:
         self.in_contact += v.in_contact
         self.valid += v.valid
         for event in self.hold.update(t_ns, v.valid):
-            self.site.event(
-                f"us.{event.kind}",
+            self._events.publish(
+                site=self.site.name,
+                kind=f"us.{event.kind}",
                 detail=v.reason,
-                visible_fraction=v.visible_fraction,
-                tilt_deg=math.degrees(v.tilt_rad),
-                held_s=event.held_s,
+                point=None,
+                values={
+                    "visible_fraction": v.visible_fraction,
+                    "tilt_deg": math.degrees(v.tilt_rad),
+                    "held_s": event.held_s,
+                },
+                sim_time_ns=self.site.sim_time_ns(),
             )
 
     def synthesis_ms(self) -> tuple[float, float]:

@@ -34,7 +34,7 @@ def test_the_camera_process_publishes_both_views(hub_and_peer) -> None:
 
         def publish() -> None:
             while not stop.is_set():
-                state.send(**fields)
+                state.publish(**fields)
                 time.sleep(0.005)
 
         feeder = threading.Thread(target=publish, daemon=True)

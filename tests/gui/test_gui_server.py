@@ -104,7 +104,7 @@ def test_the_feed_reads_a_live_session_and_sends_the_gizmo(hub_and_peer, message
 
             def seen() -> bool:
                 state.publish(**fields)
-                model.put(messages["pleura.AnatomyModel"])
+                model.publish(messages["pleura.AnatomyModel"])
                 snap = feed.poll()
                 got["state"] = got.get("state") or snap.state
                 got["model"] = got.get("model") or snap.model

@@ -16,7 +16,15 @@ import msgpack
 import numpy as np
 import pytest
 
-from schemas import AnatomyModel, LatencyRule, LeaderCommand, SessionKeys, decode, encode
+from schemas import (
+    AnatomyModel,
+    ExamEvent,
+    LatencyRule,
+    LeaderCommand,
+    SessionKeys,
+    decode,
+    encode,
+)
 from services.recorder.mcap_sink import McapSink
 from services.site.network_injector import NetworkInjector
 from services.site.qos import StreamKind
@@ -75,6 +83,7 @@ def recording(tmp_path_factory):
             # EVENT QoS (congestion BLOCK): on this shared 2-core machine a live control
             # stream (DROP) can lose samples at the publisher, which is not under test here.
             cmd = site.publisher(KEYS.leader_cmd, LeaderCommand, StreamKind.EVENT)
+            events = site.publisher(KEYS.exam_events, ExamEvent, StreamKind.EVENT)
             sent: list[bytes] = []
 
             def tick(i: int) -> None:
@@ -82,7 +91,7 @@ def recording(tmp_path_factory):
                                       orientation=(1.0, 0.0, 0.0, 0.0), engaged=True)
                 sent.append(encode(message))
                 if i % 100 == 0:
-                    site.event("point_started", detail=f"tick {i}")
+                    events.publish(site=site.name, kind="point_started", detail=f"tick {i}")
                 if i == N_CMD // 2:
                     site.publish_settings(gain=4.0)
 

@@ -51,7 +51,7 @@ def _run_once(hub, peer, cycles: int, quantum: int = 1, lookahead=None, rules=No
         leader.cycle = leader_record  # type: ignore[method-assign]
 
         def record(k: int, deadline: int) -> None:
-            due = list(follower._commands._queue)  # what this cycle is about to drain
+            due = follower._commands.peek()  # what this cycle is about to drain
             follower.cycle(k, deadline)
             seen.extend((deadline, r.message.sim_time_ns, r.message.position) for r in due)
 

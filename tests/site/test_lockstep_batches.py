@@ -42,25 +42,25 @@ def test_held_commands_go_out_at_the_hand_off_and_arrive_one_by_one(hub_and_peer
         time.sleep(0.3)
         pub = tx.publisher(tx.keys.leader_cmd, s.LeaderCommand)
         for t in range(1, 6):
-            pub.send(**POSE, engaged=True, sim_time_ns=t * MS)
+            pub.publish(**POSE, engaged=True, sim_time_ns=t * MS)
         time.sleep(0.2)
-        assert raw == [] and not sub._queue  # held until the hand-off
+        assert raw == [] and sub.queued == 0  # held until the hand-off
         tx.flush_held()
-        assert wait_for(lambda: len(sub._queue) == 5)
+        assert wait_for(lambda: sub.queued == 5)
         assert raw == [batch_encoding(s.LeaderCommand)]  # five messages, one sample
         got = sub.drain()
         assert [r.message.seq for r in got] == [1, 2, 3, 4, 5]
         assert [r.message.sim_time_ns for r in got] == [t * MS for t in range(1, 6)]
         assert ring.at(3 * MS, timeout_s=2.0).seq == 3
         # a hand-off of one message sends it as it is
-        pub.send(**POSE, engaged=True, sim_time_ns=6 * MS)
+        pub.publish(**POSE, engaged=True, sim_time_ns=6 * MS)
         tx.flush_held()
         assert wait_for(lambda: len(raw) == 2)
         assert raw[1] == s.encoding_for(s.LeaderCommand)
-        assert wait_for(lambda: len(sub._queue) == 1) and sub.drain()[0].message.seq == 6
+        assert wait_for(lambda: sub.queued == 1) and sub.drain()[0].message.seq == 6
         # the site's last held messages go out when it closes
-        pub.send(**POSE, engaged=True, sim_time_ns=7 * MS)
-        pub.send(**POSE, engaged=True, sim_time_ns=8 * MS)
+        pub.publish(**POSE, engaged=True, sim_time_ns=7 * MS)
+        pub.publish(**POSE, engaged=True, sim_time_ns=8 * MS)
     time.sleep(0.3)  # the sender flushed as it closed; the recorder is still listening
     summary = recorder.stop()
     assert summary["dropped"] == 0
@@ -87,10 +87,10 @@ def test_a_malformed_batch_is_counted_and_the_stream_goes_on(hub_and_peer) -> No
         tx.session.put(tx.keys.leader_cmd, ormsgpack.packb([1, 2]), encoding=encoding)
         tx.session.put(tx.keys.leader_cmd, ormsgpack.packb([]), encoding=encoding)
         pub = tx.publisher(tx.keys.leader_cmd, s.LeaderCommand)
-        pub.send(**POSE, engaged=True, sim_time_ns=MS)
-        pub.send(**POSE, engaged=True, sim_time_ns=2 * MS)
+        pub.publish(**POSE, engaged=True, sim_time_ns=MS)
+        pub.publish(**POSE, engaged=True, sim_time_ns=2 * MS)
         tx.flush_held()
-        assert wait_for(lambda: len(sub._queue) == 2)
+        assert wait_for(lambda: sub.queued == 2)
         assert sub.counters[rx.keys.leader_cmd].invalid["malformed"] == 2
 
 

@@ -112,7 +112,7 @@ def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
     d50 = one_way_ms(samples, t_set + 5_000_000, 1.0)
     assert np.median(d50) == pytest.approx(50.0, abs=0.5)
     assert np.percentile(np.abs(d50 - 50.0), 90) < 1.5
-    seqs_in_order = follower._subscriptions[0].counters[follower.keys.leader_cmd].sequence
+    seqs_in_order = follower.received_streams.counters(follower.keys.leader_cmd)[0].sequence
     assert seqs_in_order.reordered == 0  # FIFO kept across the rule changes
     # No loss rule: what is lost here is Zenoh's DROP congestion control when the CPU is
     # starved (REAL_TIME queue of 2 batches); an injector losing samples would show here.

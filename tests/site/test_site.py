@@ -15,8 +15,10 @@ from pleura_testing import wait_for
 from pydantic import ValidationError
 
 import schemas as s
-from schemas.codec import pack_fields, pack_plain_fields, to_dict
+from schemas.codec import to_dict
+from schemas.fast_decoder import fast_decoder
 from schemas.wire_map import REQUIRED, blank_map
+from services.site.publisher import VALIDATE_SEND
 from services.site.site import Site
 
 POSE = {"position": (0.5, 0.0, 0.4), "orientation": (1.0, 0.0, 0.0, 0.0)}
@@ -45,9 +47,9 @@ def test_messages_flow_with_stamps(hub_and_peer) -> None:
         time.sleep(0.3)
         before = time.monotonic_ns()
         for _ in range(50):
-            pub.send(**POSE, engaged=True)
+            pub.publish(**POSE, engaged=True)
             time.sleep(0.001)
-        assert wait_for(lambda: len(sub._queue) == 50)
+        assert wait_for(lambda: sub.queued == 50)
         got = sub.drain()
         assert [r.message.seq for r in got] == list(range(1, 51))
         assert {r.message.epoch for r in got} == {ld.epoch}
@@ -80,7 +82,7 @@ def test_bad_payloads_are_counted_by_reason_and_the_site_keeps_serving(hub_and_p
         for payload in bad.values():
             ld.session.put(key, payload)
         ld.session.put(key, ormsgpack.packb(good))
-        assert wait_for(lambda: len(sub._queue) == 1)
+        assert wait_for(lambda: sub.queued == 1)
         counters = sub.counters[key]
         assert wait_for(lambda: sum(counters.invalid.values()) == len(bad))
         assert dict(counters.invalid) == {reason: 1 for reason in bad}
@@ -123,9 +125,9 @@ def test_restarted_site_is_a_new_epoch(hub_and_peer) -> None:
                 assert _connected(f, ld)
                 time.sleep(0.3)
                 for _ in range(5):
-                    ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).send(**POSE)
+                    ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).publish(**POSE)
                 epochs.append(ld.epoch)
-                assert wait_for(lambda: len(sub._queue) >= 5 * len(epochs))
+                assert wait_for(lambda: sub.queued >= 5 * len(epochs))
         got = sub.drain()
         assert len(got) == 10 and epochs[0] != epochs[1]
         assert [r.verdict.name for r in got].count("NEW_EPOCH") == 2
@@ -150,7 +152,7 @@ def test_late_joiner_gets_settings_liveliness_and_statistics(hub_and_peer) -> No
                 str(r.ok.key_expr) for r in ld.session.liveliness().get("pleura/t/alive/*") if r.ok
             ]
             assert "pleura/t/alive/follower" in alive
-            assert wait_for(lambda: len(stats._queue) >= 2, 3.0)
+            assert wait_for(lambda: stats.queued >= 2, 3.0)
             assert stats.drain()[-1].message.site == "follower"
 
 
@@ -196,7 +198,7 @@ def test_zenoh_encoding_names_the_schema(hub_and_peer) -> None:
         )
         assert _connected(f, ld)
         time.sleep(0.3)
-        ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).send(**POSE)
+        ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).publish(**POSE)
         assert wait_for(lambda: bool(seen))
     assert seen[0] == s.encoding_for(s.LeaderCommand)
     assert isinstance(zenoh.Encoding(seen[0]), zenoh.Encoding)
@@ -224,9 +226,9 @@ def test_deferred_subscription_decodes_on_the_polling_thread(hub_and_peer) -> No
         time.sleep(0.3)
         before = time.monotonic_ns()
         for _ in range(20):
-            pub.send(**POSE, engaged=True)
+            pub.publish(**POSE, engaged=True)
         ld.session.put(ld.keys.leader_cmd, b"\xc1 nope")
-        assert wait_for(lambda: len(sub._arrived) == 21)
+        assert wait_for(lambda: sub.unpolled == 21)
         time.sleep(0.05)
         assert threads == [] and sub.latest() is not None  # nothing ran until polled
         polled_at = time.monotonic_ns()
@@ -282,23 +284,27 @@ def test_an_open_site_has_frozen_its_heap_unless_told_not_to(hub_and_peer) -> No
 
 
 def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_peer) -> None:
-    """`send`/`send_fields` without send-side validation (as sites run outside the tests)
-    pack plain values without numpy support, and switch a stream to it on its first numpy
+    """`send_fields` without send-side validation (as sites run outside the tests) packs
+    plain values without numpy support, and switches a stream to it on its first numpy
     value; a required field left unset is refused at the sender, with no gap in seq."""
     with _command_link(hub_and_peer) as (ld, sub):
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
-        pub._build = False
+
+        def command(**values) -> dict:
+            fields = pub.fields()
+            fields.update(values)
+            return fields
+
         time.sleep(0.3)
-        pub.send(**POSE, engaged=True)
-        assert pub._pack is pack_plain_fields
+        pub.send_fields(command(**POSE, engaged=True), validate=False)
+        assert not pub.packs_numpy
         with pytest.raises(ValueError, match=r"LeaderCommand on .*: orientation not set"):
-            pub.send(position=POSE["position"])
-        fields = pub.fields()
-        fields.update(position=np.array([0.1, 0.2, 0.3]), orientation=POSE["orientation"])
-        pub.send_fields(fields)
-        assert pub._pack is pack_fields
-        pub.send(**POSE, buttons=np.int64(2))
-        assert wait_for(lambda: len(sub._queue) == 3)
+            pub.send_fields(command(position=POSE["position"]), validate=False)
+        fields = command(position=np.array([0.1, 0.2, 0.3]), orientation=POSE["orientation"])
+        pub.send_fields(fields, validate=False)
+        assert pub.packs_numpy
+        pub.send_fields(command(**POSE, buttons=np.int64(2)), validate=False)
+        assert wait_for(lambda: sub.queued == 3)
         got = [r.message for r in sub.drain()]
         assert [m.seq for m in got] == [1, 2, 3]
         assert got[0].engaged and got[0].position == POSE["position"]
@@ -320,7 +326,7 @@ def test_send_fields_validates_on_the_sending_side_when_asked(hub_and_peer) -> N
     hub, _ = hub_and_peer
     with Site("leader", "t", hub, stats_period_s=0) as ld:
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
-        assert pub._build  # PLEURA_VALIDATE_SEND=1 in the tests
+        assert VALIDATE_SEND  # PLEURA_VALIDATE_SEND=1 in the tests
         fields = pub.fields()
         fields["position"] = POSE["position"]
         with pytest.raises(ValidationError, match="orientation"):
@@ -341,3 +347,41 @@ def test_send_fields_validates_on_the_sending_side_when_asked(hub_and_peer) -> N
             pub.publish(**POSE, buttons=-1)
         assert pub.seq == 1  # nor do refused keywords: the next message follows on
         assert pub.publish(**POSE).seq == 2
+
+
+def test_publish_takes_a_model_or_its_fields_and_stamps_it_as_its_own(hub_and_peer) -> None:
+    hub, _ = hub_and_peer
+    with Site("leader", "t", hub, stats_period_s=0) as ld:
+        pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+        built = s.LeaderCommand(epoch=5, seq=99, send_time_ns=1, **POSE)
+        sent = pub.publish(built)
+        assert (sent.epoch, sent.seq) == (ld.epoch, 1) and sent.send_time_ns > 1
+        assert sent.position == built.position
+        assert pub.publish(**POSE).seq == 2
+        with pytest.raises(TypeError):
+            pub.publish(built, engaged=True)  # a message or its fields, not both
+        with pytest.raises(TypeError):
+            pub.publish(s.EStop(epoch=1, seq=1, send_time_ns=1, engaged=True))
+        assert pub.seq == 2
+        assert ld.sim_time_ns() is None  # on the wall clock
+
+
+def test_handlers_get_one_read_only_message_type_per_schema(hub_and_peer) -> None:
+    """A flat schema arrives as its twin (schemas.fast_decoder) on every path: msgspec's
+    fast one, pydantic's for what msgspec refuses (a number sent as a string, which
+    pydantic's lax mode takes), and the newest-sample view."""
+    with _command_link(hub_and_peer) as (ld, sub):
+        latest = ld.subscribe_latest(ld.keys.leader_cmd, s.LeaderCommand)
+        time.sleep(0.3)
+        sent = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).publish(**POSE)
+        lax = to_dict(s.LeaderCommand(epoch=sent.epoch, seq=2, send_time_ns=2, **POSE))
+        lax["buttons"] = "3"
+        ld.session.put(ld.keys.leader_cmd, ormsgpack.packb(lax))
+        assert wait_for(lambda: sub.queued == 2)
+        assert wait_for(lambda: latest.latest() is not None)
+        got = [r.message for r in sub.drain()] + [latest.latest().message]
+        twin = fast_decoder(s.LeaderCommand).twin
+        assert [type(m) for m in got] == [twin] * 3
+        assert got[0].to_model() == sent and (got[1].seq, got[1].buttons) == (2, 3)
+        with pytest.raises(AttributeError):
+            got[0].engaged = True

@@ -53,7 +53,7 @@ def test_frames_every_40_ticks_and_the_acquisition_at_2_s_of_sim_time(
             return len(got) >= ticks // 40
 
         try:
-            loop.run(lambda k, t: state.send(**at(t), sim_time_ns=t), max_cycles=ticks)
+            loop.run(lambda k, t: state.publish(**at(t), sim_time_ns=t), max_cycles=ticks)
             assert wait_for(arrived, 5.0)
         finally:
             us.stop()

@@ -37,7 +37,7 @@ def test_the_us_process_publishes_frames_of_the_follower_pose(hub_and_peer, pose
 
         def publish() -> None:
             while not stop.is_set():
-                state.send(**fields)
+                state.publish(**fields)
                 time.sleep(0.002)
 
         feeder = threading.Thread(target=publish, daemon=True)

@@ -49,7 +49,7 @@ def test_frames_at_25_hz_and_the_acquisition_events(hub_and_peer, simulator, pos
         def follower_loop() -> None:  # a stand-in follower: its state at 500 Hz
             while not stop.is_set():
                 if publishing.is_set():
-                    state.send(**pose["fields"])
+                    state.publish(**pose["fields"])
                 time.sleep(0.002)
 
         feeder = threading.Thread(target=follower_loop, daemon=True)

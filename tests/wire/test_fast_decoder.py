@@ -1,4 +1,5 @@
-"""The fast decoding path never accepts what pydantic refuses, and decodes the same values."""
+"""The fast decoding path never accepts what pydantic refuses, and decodes the same values
+into a read-only twin of the model."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from pydantic import ValidationError
 import schemas as s
 from schemas.codec import to_dict
 from schemas.examples import examples
-from schemas.fast_decoder import fast_decoder
+from schemas.fast_decoder import FAST_REFUSED, TAG_ATTRIBUTES, decode_received, fast_decoder
 
 FLAT = [m for m in examples().values() if fast_decoder(type(m)) is not None]
 
@@ -38,12 +39,27 @@ def test_the_hot_messages_have_a_fast_path() -> None:
         assert fast_decoder(cls) is None  # bulk arrays stay with pydantic
 
 
+def _fields(twin, cls) -> dict:
+    return {name: getattr(twin, name) for name in cls.model_fields}
+
+
+def _decode_fast(cls, payload):
+    """The twin msgspec decodes, or None where it refuses (pydantic's to decide)."""
+    try:
+        return fast_decoder(cls).decode_fast(payload)
+    except FAST_REFUSED:
+        return None
+
+
 @pytest.mark.parametrize("message", FLAT, ids=lambda m: m.SCHEMA)
 def test_fast_path_accepts_the_valid_example(message: s.Message) -> None:
+    cls = type(message)
     payload = s.encode(message)
-    fast = fast_decoder(type(message)).decode(payload)
-    assert fast is not None
-    assert fast == type(message).model_validate(ormsgpack.unpackb(payload))
+    twin = _decode_fast(cls, payload)
+    assert twin is not None
+    assert twin.to_model() == cls.model_validate(ormsgpack.unpackb(payload)) == message
+    assert _fields(twin, cls) == dict(message)
+    assert (twin.SCHEMA, twin.VERSION, twin.SIM_TIMED) == (cls.SCHEMA, cls.VERSION, cls.SIM_TIMED)
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -62,7 +78,7 @@ def test_fast_and_pydantic_paths_agree(index: int, changes, drop: int) -> None:
     if drop >= 0:
         fields.pop(names[drop % len(names)], None)
     payload = ormsgpack.packb(fields)
-    fast = fast_decoder(cls).decode(payload)
+    fast = _decode_fast(cls, payload)
     plain = {k: v for k, v in fields.items() if not k.startswith("_")}
     try:
         slow = cls.model_validate(plain)
@@ -70,11 +86,13 @@ def test_fast_and_pydantic_paths_agree(index: int, changes, drop: int) -> None:
         assert fast is None, f"fast path accepted what pydantic refuses: {fields}"
         with pytest.raises(s.PayloadError):
             s.decode(payload, cls)
+        with pytest.raises(s.PayloadError):
+            fast_decoder(cls).decode(payload)  # what a site's subscription decodes
         return
-    if fast is not None:
-        assert fast.__dict__.keys() == slow.__dict__.keys()
+    received = fast_decoder(cls).decode(payload)  # msgspec's twin, or built from pydantic's
+    for twin in (fast, received) if fast is not None else (received,):
         for key, value in slow.__dict__.items():
-            got = fast.__dict__[key]
+            got = getattr(twin, key)
             assert type(got) is type(value), key
             if isinstance(value, float) and math.isnan(value):
                 continue
@@ -86,9 +104,10 @@ def test_non_finite_values_take_the_slow_path_and_get_their_error() -> None:
     fields = to_dict(examples()["pleura.FollowerState"])
     fields["tcp_position"] = [0.0, math.inf, 0.0]
     payload = ormsgpack.packb(fields)
-    assert fast_decoder(s.FollowerState).decode(payload) is None
-    with pytest.raises(s.NonFinite):
-        s.decode(payload, s.FollowerState)
+    assert _decode_fast(s.FollowerState, payload) is None
+    for decode in (s.decode, decode_received):
+        with pytest.raises(s.NonFinite):
+            decode(payload, s.FollowerState)
 
 
 @pytest.mark.parametrize(
@@ -103,28 +122,40 @@ def test_a_foreign_schema_tag_takes_the_slow_path_and_gets_its_error(field, valu
     fields = to_dict(examples()["pleura.FollowerState"])
     fields[field] = value
     payload = ormsgpack.packb(fields)
-    assert fast_decoder(s.FollowerState).decode(payload) is None
-    with pytest.raises(error):
-        s.decode(payload, s.FollowerState)
+    assert _decode_fast(s.FollowerState, payload) is None
+    for decode in (s.decode, decode_received):
+        with pytest.raises(error):
+            decode(payload, s.FollowerState)
+
+
+def test_an_older_minor_version_is_pydantics_and_arrives_as_the_same_twin() -> None:
+    fields = to_dict(examples()["pleura.ExamEvent"])
+    fields["_v"] = "1.0"
+    payload = ormsgpack.packb(fields)
+    assert _decode_fast(s.ExamEvent, payload) is None
+    twin = decode_received(payload, s.ExamEvent)
+    assert type(twin) is fast_decoder(s.ExamEvent).twin
+    assert twin.to_model() == s.decode(payload, s.ExamEvent)
 
 
 def test_left_out_defaults_are_filled_in_model_order_with_fresh_factory_values() -> None:
     sent = {"epoch": 1, "seq": 2, "send_time_ns": 3, "_schema": s.VFStatus.SCHEMA}
     sent["_v"] = s.VFStatus.VERSION
     fast = fast_decoder(s.VFStatus)
-    first, second = (fast.decode(ormsgpack.packb(sent)) for _ in range(2))
-    assert first == s.VFStatus(epoch=1, seq=2, send_time_ns=3)
-    assert list(first.__dict__) == list(s.VFStatus.model_fields)
+    first, second = (fast.decode_fast(ormsgpack.packb(sent)) for _ in range(2))
+    assert first.to_model() == s.VFStatus(epoch=1, seq=2, send_time_ns=3)
+    assert list(fast.twin.__struct_fields__) == [*s.VFStatus.model_fields, *TAG_ATTRIBUTES]
     assert first.active_ribs == [] and first.active_ribs is not second.active_ribs
 
 
-def test_a_complete_payload_keeps_its_field_order_and_re_encodes_to_the_same_bytes() -> None:
+def test_a_twin_is_read_only_and_its_model_re_encodes_to_the_same_bytes() -> None:
     message = examples()["pleura.FollowerState"]
     payload = s.encode(message)
     fields = ormsgpack.unpackb(payload)
     tags = {"_schema": fields.pop("_schema"), "_v": fields.pop("_v")}
     reordered = ormsgpack.packb(dict(reversed(list(fields.items()))) | tags)
-    for p in (payload, reordered):
-        decoded = fast_decoder(s.FollowerState).decode(p)
-        assert decoded == message
-        assert s.encode(decoded) == p
+    twins = [fast_decoder(s.FollowerState).decode_fast(p) for p in (payload, reordered)]
+    assert twins[0] == twins[1]
+    assert s.encode(twins[0].to_model()) == payload
+    with pytest.raises(AttributeError):
+        twins[0].seq = 7  # type: ignore[misc]

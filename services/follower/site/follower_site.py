@@ -16,7 +16,7 @@ from typing import Any
 
 import zenoh
 
-from schemas import EStop, FollowerState, LeaderCommand, VFStatus, VFSwitch
+from schemas import EStop, ExamEvent, FollowerState, LeaderCommand, VFStatus, VFSwitch
 from services.follower.core.follower_core import FollowerCore, FollowerCoreConfig, identity_filter
 from services.follower.simulation.simulated_arm import SimulatedArm
 from services.site.qos import StreamKind
@@ -62,6 +62,7 @@ class FollowerSite:
         site.subscribe(site.keys.estop, EStop, self._on_estop)
         self._state = site.publisher(site.keys.follower_state, FollowerState, StreamKind.CONTROL)
         self._vf = site.publisher(site.keys.follower_vf, VFStatus, StreamKind.CONTROL)
+        self._events = site.publisher(site.keys.exam_events, ExamEvent, StreamKind.EVENT)
         if fixtures is not None:
             site.subscribe(site.keys.vf_switch, VFSwitch, self._on_vf_switch)
             # Raw bytes: the worker process decodes and validates the model, not this one.
@@ -91,7 +92,7 @@ class FollowerSite:
         enabled = bool(received.message.enabled)
         if enabled != self.fixtures.enabled:
             self.fixtures.enabled = enabled
-            self.site.event("vf.on" if enabled else "vf.off", detail=received.message.source)
+            self._event("vf.on" if enabled else "vf.off", detail=received.message.source)
 
     def _on_model_sample(self, sample: Any) -> None:
         if self.fixtures.load_payload(sample.payload.to_bytes()) is not None:
@@ -145,7 +146,7 @@ class FollowerSite:
         if force > self.max_force_n:
             self.max_force_n = force
         for transition in result.transitions:
-            self.site.event(transition.event_kind, detail=transition.reason)
+            self._event(transition.event_kind, detail=transition.reason)
         sim_time = deadline_ns if self._lockstep else None
         state = self._state.fields()
         state.update(self.core.gate.echo(now))
@@ -169,9 +170,16 @@ class FollowerSite:
         if estop and not self.estopped:
             self.estopped = True
             try:
-                self.site.event("safety.fault", detail=f"{what} raised")
+                self._event("safety.fault", detail=f"{what} raised")
             except Exception:
                 log.exception("could not publish the fault event")
+
+    def _event(self, kind: str, detail: str) -> None:
+        """Publish an exam event (a safety transition, VF on/off) of this site."""
+        self._events.publish(
+            site=self.site.name, kind=kind, detail=detail, point=None, values={},
+            sim_time_ns=self.site.sim_time_ns(),
+        )  # fmt: skip
 
     def run(self, duration_s: float | None = None) -> None:
         cycles = None if duration_s is None else int(duration_s * 1e9 / self.loop.period_ns)
