@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from services.geometry import so3
 from services.ultrasound.ground_truth_scene import GroundTruthScene, scene_from_ribs
 from services.ultrasound.simulator import UltrasoundSimulator
 
@@ -30,24 +31,11 @@ DEFAULT_SUBJECT = Path("runs") / "subjects" / "default"
 EXAM_POINTS = ("right_ics2_mcl", "right_ics4_mcl", "left_ics2_mcl", "left_ics4_mcl")
 
 
-def _rotation(z: np.ndarray, x_hint: np.ndarray, roll: float, tilt: np.ndarray) -> np.ndarray:
-    """TCP axes with z near `z` (tilted by the small rotation vector `tilt` in the tool
+def _orientation(z: np.ndarray, x_hint: np.ndarray, roll: float, tilt: np.ndarray) -> so3.Quat:
+    """TCP orientation with z near `z` (tilted by the small rotation vector `tilt` in the tool
     frame), x near `x_hint` turned by `roll` about z."""
-    from scipy.spatial.transform import Rotation
-
-    z = z / np.linalg.norm(z)
-    x = x_hint - (x_hint @ z) * z
-    x /= np.linalg.norm(x)
-    base = np.stack([x, np.cross(z, x), z], axis=1)
-    turn = Rotation.from_rotvec([0.0, 0.0, roll]) * Rotation.from_rotvec(tilt)
-    return base @ turn.as_matrix()
-
-
-def _quat(rotation: np.ndarray) -> tuple[float, float, float, float]:
-    from scipy.spatial.transform import Rotation
-
-    x, y, z, w = Rotation.from_matrix(rotation).as_quat()
-    return (float(w), float(x), float(y), float(z))
+    turn = so3.compose(so3.exp((0.0, 0.0, roll)), so3.exp(tilt))
+    return so3.compose(so3.frame(z, x_hint), turn)
 
 
 def synthesis_scene() -> tuple[GroundTruthScene, list[tuple[np.ndarray, np.ndarray]], str]:
@@ -85,16 +73,16 @@ def measure_synthesis(n: int = 600, seed: int = 0) -> dict:
         hint = np.array([0.0, 1.0, 0.0])
         offset = rng.uniform(-0.03, 0.03, 3)
         offset -= (offset @ inward) * inward
-        rotation = _rotation(
+        orientation = _orientation(
             inward, hint, rng.uniform(-math.pi, math.pi), rng.normal(0, math.radians(7), 3)
         )
-        z = rotation[:, 2]
+        z = np.array(so3.z_axis(orientation))
         skin, _, _ = scene.cast((point + offset - 0.05 * z)[None, :], z)
         if not np.isfinite(skin.t[0]):
             continue
         face = point + offset - 0.05 * z + (skin.t[0] + rng.uniform(0.0, 0.004)) * z
         force = rng.uniform(0.0, 6.0)
-        poses.append((face, _quat(rotation), np.r_[-force * z, 0.0, 0.0, 0.0]))
+        poses.append((face, orientation, np.r_[-force * z, 0.0, 0.0, 0.0]))
     for p, q, w in poses[:20]:  # warm-up
         simulator.frame(p, q, w)
     samples, contact, valid = [], 0, 0

@@ -16,7 +16,8 @@ import numpy as np
 from schemas import CameraFrame, FollowerState
 from schemas.jpeg import encode_jpeg
 from services.cameras.scene_renderer import SceneRenderer
-from services.cameras.viewpoints import TripodView, intrinsics, quaternion_wxyz
+from services.cameras.viewpoints import TripodView, intrinsics
+from services.geometry import so3
 from services.site.qos import StreamKind
 from services.site.site import Site
 
@@ -76,7 +77,7 @@ class CameraSite:
             height=self.renderer.height,
             data=np.frombuffer(data, np.uint8),
             position=tuple(float(v) for v in view.position()),
-            orientation=quaternion_wxyz(view.rotation()),
+            orientation=so3.from_matrix_array(view.rotation()),
             intrinsics=self._k,
             state_seq=self._seq,
         )

@@ -72,24 +72,3 @@ def intrinsics(width: int, height: int, fovy_deg: float) -> list[float]:
     """Row-major K of a renderer with vertical field of view `fovy_deg` (square pixels)."""
     f = 0.5 * height / math.tan(math.radians(fovy_deg) / 2.0)
     return [f, 0.0, width / 2.0, 0.0, f, height / 2.0, 0.0, 0.0, 1.0]
-
-
-def quaternion_wxyz(rotation: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(rotation, float)
-    t = np.trace(m)
-    if t > 0:
-        s = 2.0 * math.sqrt(1.0 + t)
-        q = (0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s)
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        v = [0.0, 0.0, 0.0]
-        v[i] = 0.25 * s
-        v[j] = (m[j, i] + m[i, j]) / s
-        v[k] = (m[k, i] + m[i, k]) / s
-        q = ((m[k, j] - m[j, k]) / s, *v)
-    n = math.sqrt(sum(c * c for c in q))
-    w, x, y, z = (c / n for c in q)
-    return (w, x, y, z) if w >= 0 else (-w, -x, -y, -z)

@@ -228,6 +228,23 @@ def from_matrix(m: Sequence[float]) -> Quat:
     return (w / n, x / n, y / n, z / n)
 
 
+def log_path(quats: np.ndarray) -> np.ndarray:
+    """Rotation vectors (N, 3) of a sampled path of quaternions (N, 4), each normalised and
+    its sign chosen continuous with the one before, so that a path through a half turn does
+    not jump (its angles may then exceed π): for plotting an orientation over time."""
+    q = np.array(quats, dtype=np.float64, copy=True)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    for i in range(1, len(q)):
+        if q[i] @ q[i - 1] < 0:
+            q[i] = -q[i]
+    w = np.clip(q[:, 0], -1.0, 1.0)
+    v = q[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, w)
+    f = np.where(s > 1e-12, angle / np.maximum(s, 1e-12), 2.0)
+    return v * f[:, None]
+
+
 def to_matrix_array(q: Sequence[float]) -> np.ndarray:
     """`to_matrix` as a 3×3 array."""
     return np.array(to_matrix(q)).reshape(3, 3)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from schemas import FollowerState, VFStatus
+from services.geometry import so3
 from services.gui import colours
 
 CONE_HALF_ANGLE_RAD = 0.4
@@ -55,17 +56,6 @@ class ConeNode:
     vertices: np.ndarray
     faces: np.ndarray
     colour: tuple[int, int, int]
-
-
-def rotation_matrix(wxyz) -> np.ndarray:
-    w, x, y, z = wxyz
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 DISPLAY_DECIMALS = 4
@@ -129,7 +119,7 @@ def active_cones(
     if vf is None or not vf.enabled or not vf.orientation_active:
         return []
     frame = vf.ideal_orientation or state.constrained_orientation
-    rotation = rotation_matrix(frame)
+    rotation = so3.to_matrix_array(frame)
     apex = np.asarray(state.constrained_position, float)
     cones = []
     for i in sorted(set(vf.active_cones)):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.gui.probe_scene import rotation_matrix
+from services.geometry import so3
 
 DISTANCE_M = 0.35
 
@@ -14,7 +14,7 @@ def top_down_camera(
     position, wxyz, distance: float = DISTANCE_M
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(camera position, look-at point, up direction) in the base frame."""
-    rotation = rotation_matrix(wxyz)
+    rotation = so3.to_matrix_array(wxyz)
     p = np.asarray(position, float)
     z, x = rotation[:, 2], rotation[:, 0]
     return p - distance * z, p, x

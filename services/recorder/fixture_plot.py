@@ -10,20 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _quat_to_rotvec(q: np.ndarray) -> np.ndarray:
-    """(N,4) (w,x,y,z) → (N,3) axis-angle, hemisphere made continuous first."""
-    q = np.array(q, dtype=np.float64, copy=True)
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    for i in range(1, len(q)):
-        if q[i] @ q[i - 1] < 0:
-            q[i] = -q[i]
-    w = np.clip(q[:, 0], -1.0, 1.0)
-    v = q[:, 1:]
-    s = np.linalg.norm(v, axis=1)
-    ang = 2.0 * np.arctan2(s, w)
-    f = np.where(s > 1e-12, ang / np.maximum(s, 1e-12), 2.0)
-    return v * f[:, None]
+from services.geometry import so3
 
 
 def plot_fixtures(
@@ -49,8 +36,8 @@ def plot_fixtures(
     t = t - t[0] if len(t) else t
     rp = np.asarray(ref_position, dtype=np.float64) * 1000.0
     cp = np.asarray(constrained_position, dtype=np.float64) * 1000.0
-    rr = _quat_to_rotvec(np.asarray(ref_orientation))
-    cr = _quat_to_rotvec(np.asarray(constrained_orientation))
+    rr = so3.log_path(np.asarray(ref_orientation))
+    cr = so3.log_path(np.asarray(constrained_orientation))
     fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex=True)
     names = "xyz"
     for i in range(3):

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from services.exam.points import EXAM_POINTS
+from services.geometry import so3
 from services.leader.operator_belief import PATIENT_LEFT
 
 REACH_TOLERANCE_MM = 5.0
@@ -28,11 +29,10 @@ tissue's indentation at the exam's contact force, within which the probe still t
 
 def exam_frame(inward_normal: np.ndarray) -> np.ndarray:
     """Probe axes in the base frame: z along the normal, x along the ribs (patient's left)."""
-    z = inward_normal / np.linalg.norm(inward_normal)
-    left = np.asarray(PATIENT_LEFT, float)
-    x = left - (left @ z) * z
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    frame = so3.frame_matrix(np.asarray(inward_normal, float).tolist(), PATIENT_LEFT)
+    if frame is None:
+        raise ValueError(f"no exam frame about {inward_normal}: along the ribs")
+    return np.reshape(frame, (3, 3))
 
 
 def reach_miss_mm(

@@ -7,13 +7,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.geometry import so3
 from services.ultrasound.bmode import BModeRenderer
 from services.ultrasound.echo_model import EchoModel
 from services.ultrasound.ground_truth_scene import GroundTruthScene
 from services.ultrasound.imaged_lines import ImagedLines, image_lines
 from services.ultrasound.linear_array import LinearArray
 from services.ultrasound.probe_contact import ContactModel, normal_force
-from services.ultrasound.scan_geometry import cast_scan_lines, quat_to_matrix
+from services.ultrasound.scan_geometry import cast_scan_lines
 from services.ultrasound.validity import FrameValidity, ValidityRule, assess_frame
 
 
@@ -52,7 +53,7 @@ class UltrasoundSimulator:
     ) -> SimulatedFrame:
         """The frame of a probe at TCP `position` with `orientation` (w, x, y, z); `wrench`:
         the measured external wrench at the TCP, base frame (None: no force measured)."""
-        rotation = quat_to_matrix(orientation)
+        rotation = so3.to_matrix_array(np.asarray(orientation, float) / np.linalg.norm(orientation))
         lines = cast_scan_lines(self.scene, self.array, position, rotation)
         force = 0.0 if wrench is None else normal_force(np.asarray(wrench), lines.axis)
         imaged = image_lines(lines, force, self.contact, self.echo)

@@ -5,18 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from schemas.jpeg import decode_image, encode_jpeg
-from services.cameras.viewpoints import intrinsics, quaternion_wxyz, tripod_views
-
-
-def _rotation_of(q) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+from services.cameras.viewpoints import intrinsics, tripod_views
+from services.geometry import so3
 
 
 def test_two_views_from_the_robot_side_looking_at_the_chest() -> None:
@@ -33,7 +23,7 @@ def test_two_views_from_the_robot_side_looking_at_the_chest() -> None:
         to_chest = (chest - p) / np.linalg.norm(chest - p)
         assert r[:, 2] @ to_chest > 0.99  # optical axis at the chest
         assert r[:, 1][2] < 0  # image y points down
-        np.testing.assert_allclose(_rotation_of(quaternion_wxyz(r)), r, atol=1e-9)
+        np.testing.assert_allclose(so3.to_matrix_array(so3.from_matrix_array(r)), r, atol=1e-9)
         ys.append(p[1])
     assert ys[0] * ys[1] < 0  # one on each side of the robot
 

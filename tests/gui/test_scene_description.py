@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import schemas as s
+from services.geometry import so3
 from services.gui import colours
 from services.gui.anatomy_scene import SKIN_OPACITY, anatomy_nodes
 from services.gui.exam_progress import ExamProgress
@@ -22,7 +23,6 @@ from services.gui.probe_scene import (
     active_cones,
     cone_mesh,
     probe_nodes,
-    rotation_matrix,
 )
 from services.gui.top_down import top_down_camera
 
@@ -75,7 +75,7 @@ def test_cones_only_while_active_with_the_axis_colours(messages) -> None:
                            state.constrained_orientation),
                           (on.model_copy(update={"ideal_orientation": (0.0, 1.0, 0.0, 0.0)}),
                            (0.0, 1.0, 0.0, 0.0))):  # fmt: skip
-        axis = rotation_matrix(frame)[:, 2]
+        axis = so3.to_matrix_array(frame)[:, 2]
         rim = active_cones(state, status)[1].vertices[1:] - apex
         angles = np.arccos(rim @ axis / np.linalg.norm(rim, axis=1))
         assert np.allclose(angles, CONE_HALF_ANGLE_RAD, atol=1e-5)
@@ -152,4 +152,4 @@ def test_top_down_view_looks_down_the_reference_z_with_x_up() -> None:
     position, look_at, up = top_down_camera((1.0, 0.0, 0.4), q, 0.3)
     assert np.allclose(look_at, (1.0, 0.0, 0.4))
     assert np.allclose(position, (0.7, 0.0, 0.4))
-    assert np.allclose(up, rotation_matrix(q)[:, 0])
+    assert np.allclose(up, so3.to_matrix_array(q)[:, 0])

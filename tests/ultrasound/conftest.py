@@ -12,7 +12,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+
+from services.geometry import so3
 
 SKIN_X = 0.95
 INTERCOSTAL_Z = 0.40
@@ -24,16 +25,11 @@ NORMAL_TO_SKIN = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 (along the ribs), y = +z (up)."""
 
 
-def quat(rotation: np.ndarray) -> tuple[float, float, float, float]:
-    x, y, z, w = Rotation.from_matrix(rotation).as_quat()
-    return (float(w), float(x), float(y), float(z))
-
-
 def tilted(axis: str, degrees: float) -> np.ndarray:
     """NORMAL_TO_SKIN turned about its own TCP axis ('x': out of plane, 'y': in plane,
     'z': about the probe axis)."""
-    turn = Rotation.from_euler(axis, degrees, degrees=True).as_matrix()
-    return NORMAL_TO_SKIN @ turn
+    angle = np.radians(degrees) * np.eye(3)["xyz".index(axis)]
+    return NORMAL_TO_SKIN @ so3.to_matrix_array(so3.exp(angle))
 
 
 def pressing(force_n: float = 3.0, rotation: np.ndarray = NORMAL_TO_SKIN) -> np.ndarray:
@@ -51,7 +47,7 @@ def poses() -> SimpleNamespace:
         pleura_rest_depth=PLEURA_REST_DEPTH,
         rib_top_rest_depth=RIB_TOP_REST_DEPTH,
         normal=NORMAL_TO_SKIN,
-        quat=quat,
+        quat=so3.from_matrix_array,
         tilted=tilted,
         pressing=pressing,
     )
@@ -91,6 +87,6 @@ def frame_at(simulator):
     ):
         position = np.array([SKIN_X + indentation_m, y, z])
         wrench = pressing(force_n, rotation) if force_n else np.zeros(6)
-        return simulator.frame(position, quat(rotation), wrench)
+        return simulator.frame(position, so3.from_matrix_array(rotation), wrench)
 
     return make

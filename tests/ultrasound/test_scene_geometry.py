@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from services.geometry import so3
 from services.ultrasound.pleura_surface import loft_between
 
 RUNS = Path(__file__).resolve().parents[2] / "runs"
@@ -68,13 +69,8 @@ def test_the_four_exam_points_of_the_default_patient_give_valid_frames() -> None
                     j = int(np.clip(np.argmin(np.linalg.norm(c - p, axis=1)), 1, len(c) - 2))
                     t = c[j + 1] - c[j - 1]
                     tangent += t / np.linalg.norm(t)
-                x = tangent - (tangent @ z) * z
-                x /= np.linalg.norm(x)
-                rotation = np.stack([x, np.cross(z, x), z], axis=1)
-                from scipy.spatial.transform import Rotation
-
-                qx, qy, qz, qw = Rotation.from_matrix(rotation).as_quat()
-                frame = simulator.frame(p + 0.002 * z, (qw, qx, qy, qz), np.r_[-3 * z, 0, 0, 0])
+                orientation = so3.frame(z, tangent)  # x along the ribs
+                frame = simulator.frame(p + 0.002 * z, orientation, np.r_[-3 * z, 0, 0, 0])
                 v = frame.validity
                 assert v.valid, (name, v)
                 assert abs(v.tilt_rad) < math.radians(10)
