@@ -70,7 +70,13 @@ class TubeTopology:
         meshes: list[tuple[np.ndarray, np.ndarray]],
         rib_ids: list[int],
     ) -> TubeTopology:
-        """Merge the tube meshes, orient each outward, and precompute everything."""
+        """Merge the tube meshes, orient each outward, and precompute everything.
+
+        Each tube must be a closed, consistently wound surface (every edge shared by two
+        faces that run it in opposite directions): the inside/outside signs, the convexity
+        of edges and the interior map all rest on it. A tube that is not is refused with a
+        ValueError naming it; which way it is wound does not matter (it is turned outward).
+        """
         verts, faces, tube = [], [], []
         off = 0
         for k, (v, f) in enumerate(meshes):
@@ -120,6 +126,7 @@ class TubeTopology:
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
         first = order[starts]
         second = np.where(counts >= 2, order[np.minimum(starts + 1, len(order) - 1)], -1)
+        _refuse_open_or_inconsistent(pairs, counts, first, second, ft, rib_ids)
         f1, j1 = first // 3, first % 3
         f2, j2 = second // 3, second % 3
         has2 = second >= 0
@@ -170,6 +177,39 @@ class TubeTopology:
             vertex_convex=vconv,
             boundary_edges=int((~has2).sum()),
         )
+
+
+def _refuse_open_or_inconsistent(
+    pairs: np.ndarray,
+    counts: np.ndarray,
+    first: np.ndarray,
+    second: np.ndarray,
+    face_tube: np.ndarray,
+    rib_ids: np.ndarray,
+) -> None:
+    """ValueError unless every edge has exactly two faces that run it in opposite directions
+    (per edge: its first and second directed occurrences in `pairs`)."""
+    open_ = counts == 1
+    shared = counts > 2
+    two = counts == 2
+    same_way = np.zeros_like(two)
+    same_way[two] = pairs[first[two], 0] == pairs[second[two], 0]
+    bad = open_ | shared | same_way
+    if not bad.any():
+        return
+    lines = []
+    tube_of_edge = face_tube[first // 3]
+    for k in np.unique(tube_of_edge[bad]):
+        mine = tube_of_edge == k
+        rib = int(rib_ids[k]) if k < len(rib_ids) else int(k)
+        lines.append(
+            f"tube of rib id {rib}: {int((open_ & mine).sum())} boundary edges, "
+            f"{int((same_way & mine).sum())} edges run the same way by both faces, "
+            f"{int((shared & mine).sum())} edges shared by more than two faces"
+        )
+    raise ValueError(
+        "a rib tube must be a closed, consistently wound triangle mesh; " + "; ".join(lines)
+    )
 
 
 def _signed_volume(v: np.ndarray, f: np.ndarray) -> float:

@@ -49,13 +49,16 @@ def tube_mesh(
     side = np.concatenate(
         [np.stack([v00, v10, v11], -1).reshape(-1, 3), np.stack([v00, v11, v01], -1).reshape(-1, 3)]
     )
+    # Each cap fan runs its ring edges against the side's: the side uses ring 0's edges as
+    # j+1 -> j and the last ring's as j -> j+1, so the caps take them j -> j+1 and j+1 -> j
+    # (every directed edge once: one consistently wound closed surface).
     s0, s1 = m * n_around, m * n_around + 1
     jj = np.arange(n_around)
-    cap0 = np.stack([np.full(n_around, s0), (jj + 1) % n_around, jj], -1)
+    cap0 = np.stack([np.full(n_around, s0), jj, (jj + 1) % n_around], -1)
     last = (m - 1) * n_around
-    cap1 = np.stack([np.full(n_around, s1), last + jj, last + (jj + 1) % n_around], -1)
+    cap1 = np.stack([np.full(n_around, s1), last + (jj + 1) % n_around, last + jj], -1)
     faces = np.concatenate([side, cap0, cap1]).astype(np.int64)
-    if _volume(verts, faces) < 0:
+    if _volume(verts, faces) < 0:  # wound inward (it is, for a right-handed frame): flip all
         faces = faces[:, ::-1]
     return verts, faces.astype(np.int32)
 
