@@ -112,7 +112,7 @@ def test_the_feed_reads_a_live_session_and_sends_the_gizmo(hub_and_peer, message
 
             assert wait_for(seen, 10.0, 0.05)
             feed.send_input((0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0), True)
-            assert wait_for(lambda: bool(inputs._queue), 5.0)
+            assert wait_for(lambda: inputs.queued > 0, 5.0)
             assert inputs.drain()[-1].message.clutch
         finally:
             feed.close()
