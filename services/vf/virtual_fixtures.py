@@ -4,7 +4,7 @@ and cue wrench out.
     vf = VirtualFixtures.from_model(model, VFParams())
     vf.reset(position, orientation)                 # where the robot's reference is now
     res = vf.step(ref_position, ref_orientation, t)  # t: seconds, the loop's own clock
-    vf.swap_geometry(FixtureGeometry.from_npz(...))  # new model, built in another process
+    vf.swap_geometry(FixtureGeometry.from_arrays(a))  # new model, built in another process
 
 Order in a cycle: ideal frame at the previous constrained position (its skin query also
 gives the skin distance for the step bound), then the position fixture, then the
