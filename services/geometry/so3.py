@@ -8,12 +8,13 @@ operation tens of nanoseconds):
   in, tuples come out; q and −q are the same rotation, `unit` picks the one with w ≥ 0.
 - `Matrix`: a rotation matrix as a row-major 9-tuple (m00, m01, m02, m10, …, m22);
   `to_matrix_array` and `from_matrix_array` convert to and from 3×3 numpy arrays.
-- `Vec3` rotation vectors (axis × angle) are the tangent space: `exp` and `log`.
+- `Vec3` rotation vectors (axis × angle) are the tangent space: `exp` and `log`
+  (`matrix_exp` and `matrix_log` for matrices, `log_path` for an (N, 4) array of samples).
 
 Products are named for what they compute: `compose(a, b)` = a ⊗ b, the rotation b followed
 by a (R(a) R(b)), so a base-frame rotation vector ω turns q by `compose(exp(ω), q)`; for
 matrices `matrix_compose(a, b)` = a b, `matrix_transpose_times(a, b)` = aᵀ b and
-`matrix_times_transpose(a, b)` = a bᵀ.
+`matrix_times_transpose(a, b)` = a bᵀ (both `matrix_compose` with one `transpose`).
 
 Two callers that need the same rotation but round it differently keep their own arithmetic
 here under its own name: `to_matrix` (a unit q) and `to_matrix_normalising` (any q, scaled
@@ -269,26 +270,20 @@ def matrix_compose(a: Matrix, b: Matrix) -> Matrix:
     )  # fmt: skip
 
 
+def transpose(m: Matrix) -> Matrix:
+    """mᵀ: the inverse of a rotation matrix."""
+    m0, m1, m2, m3, m4, m5, m6, m7, m8 = m
+    return (m0, m3, m6, m1, m4, m7, m2, m5, m8)
+
+
 def matrix_transpose_times(a: Matrix, b: Matrix) -> Matrix:
     """aᵀ b: b seen from a's frame."""
-    a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
-    b0, b1, b2, b3, b4, b5, b6, b7, b8 = b
-    return (
-        a0 * b0 + a3 * b3 + a6 * b6, a0 * b1 + a3 * b4 + a6 * b7, a0 * b2 + a3 * b5 + a6 * b8,
-        a1 * b0 + a4 * b3 + a7 * b6, a1 * b1 + a4 * b4 + a7 * b7, a1 * b2 + a4 * b5 + a7 * b8,
-        a2 * b0 + a5 * b3 + a8 * b6, a2 * b1 + a5 * b4 + a8 * b7, a2 * b2 + a5 * b5 + a8 * b8,
-    )  # fmt: skip
+    return matrix_compose(transpose(a), b)
 
 
 def matrix_times_transpose(a: Matrix, b: Matrix) -> Matrix:
     """a bᵀ: the base-frame rotation from b to a."""
-    a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
-    b0, b1, b2, b3, b4, b5, b6, b7, b8 = b
-    return (
-        a0 * b0 + a1 * b1 + a2 * b2, a0 * b3 + a1 * b4 + a2 * b5, a0 * b6 + a1 * b7 + a2 * b8,
-        a3 * b0 + a4 * b1 + a5 * b2, a3 * b3 + a4 * b4 + a5 * b5, a3 * b6 + a4 * b7 + a5 * b8,
-        a6 * b0 + a7 * b1 + a8 * b2, a6 * b3 + a7 * b4 + a8 * b5, a6 * b6 + a7 * b7 + a8 * b8,
-    )  # fmt: skip
+    return matrix_compose(a, transpose(b))
 
 
 def matrix_exp(u: Sequence[float]) -> Matrix:

@@ -35,8 +35,10 @@ def _compiled(fn: Callable, **resolve: Callable) -> Callable:
 to_matrix = _compiled(so3.to_matrix)
 from_matrix = _compiled(so3.from_matrix)
 matrix_compose = _compiled(so3.matrix_compose)
-matrix_transpose_times = _compiled(so3.matrix_transpose_times)
-matrix_times_transpose = _compiled(so3.matrix_times_transpose)
+transpose = _compiled(so3.transpose)
+_products = {"matrix_compose": matrix_compose, "transpose": transpose}
+matrix_transpose_times = _compiled(so3.matrix_transpose_times, **_products)
+matrix_times_transpose = _compiled(so3.matrix_times_transpose, **_products)
 matrix_exp = _compiled(so3.matrix_exp)
 matrix_log = _compiled(so3.matrix_log, from_matrix=from_matrix)
 matrix_log_pinocchio = _compiled(so3.matrix_log_pinocchio)

@@ -12,6 +12,7 @@ import pytest
 from services.follower.control.robot_description import URDF_PATH, generate_urdf
 from services.follower.control.robot_model import RobotModel
 from services.follower.simulation.mujoco_scene import SceneOptions, build_scene
+from services.geometry import so3
 
 REL_TOL = 1e-6
 
@@ -143,9 +144,8 @@ def test_the_four_lus_points_of_the_default_chest_are_reachable(model, q_home, p
     skin = default_chest_surface()
     point = skin.surface_point(*patch_xy)
     z_tool = -skin.surface_normal(*patch_xy)
-    x_tool = np.cross(np.array([0.0, 0.0, 1.0]), z_tool)  # image lateral axis horizontal
-    x_tool /= np.linalg.norm(x_tool)
-    rotation = np.column_stack([x_tool, np.cross(z_tool, x_tool), z_tool])
+    x_hint = np.cross(np.array([0.0, 0.0, 1.0]), z_tool)  # image lateral axis horizontal
+    rotation = so3.to_matrix_array(so3.frame(z_tool, x_hint))
     q = model.inverse_kinematics(point, rotation, q_home, iterations=400)
     reached, reached_r = model.tcp_pose(q)
     assert np.linalg.norm(reached - point) < 1e-4

@@ -44,6 +44,7 @@ def test_products_are_named_for_what_they_compute():
         ra, rb = so3.to_matrix_array(a), so3.to_matrix_array(b)
         ma, mb = so3.to_matrix(a), so3.to_matrix(b)
         np.testing.assert_allclose(np.reshape(so3.matrix_compose(ma, mb), (3, 3)), ra @ rb)
+        assert np.array_equal(np.reshape(so3.transpose(ma), (3, 3)), ra.T)
         np.testing.assert_allclose(
             np.reshape(so3.matrix_transpose_times(ma, mb), (3, 3)), ra.T @ rb, atol=1e-15
         )

@@ -39,6 +39,7 @@ def test_every_twin_is_its_plain_function_to_the_bit():
         "to_matrix": [(q,) for q in quats],
         "from_matrix": [(m,) for m in matrices + products],
         "matrix_compose": list(pairwise(matrices)),
+        "transpose": [(m,) for m in matrices],
         "matrix_transpose_times": list(pairwise(matrices)),
         "matrix_times_transpose": list(pairwise(matrices)),
         "matrix_exp": [(v,) for v in vectors],
