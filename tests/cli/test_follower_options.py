@@ -22,5 +22,5 @@ def test_a_params_file_changes_only_its_fields(tmp_path):
 def test_an_unknown_field_is_refused_naming_the_file(tmp_path):
     path = tmp_path / "vf.json"
     path.write_text(json.dumps({"cue_amplitude": 0.6}))
-    with pytest.raises(ValueError, match="vf.json.*cue_amplitude"):
+    with pytest.raises(ValueError, match=r"vf\.json.*cue_amplitude"):
         vf_params(path)
