@@ -20,6 +20,7 @@ that both paths agree.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import types
 import typing
@@ -43,12 +44,19 @@ TAG_ATTRIBUTES = ("wire_schema", "wire_version")
 """A twin's attributes for the payload's `_schema` and `_v` (checked by msgspec)."""
 
 
+BOUNDS = ((Ge, "ge"), (Gt, "gt"), (Le, "le"), (Lt, "lt"))
+
+
 def _metadata(meta: list[Any]) -> dict[str, Any]:
+    """The numeric bounds among a field's constraints; TypeError for any constraint a twin
+    would not enforce (a length, a pattern, a validator...), so the model keeps that field."""
     bounds: dict[str, Any] = {}
     for m in meta:
-        for attr, key in ((Ge, "ge"), (Gt, "gt"), (Le, "le"), (Lt, "lt")):
-            if isinstance(m, attr):
-                bounds[key] = getattr(m, key)
+        bound = next((key for kind, key in BOUNDS if isinstance(m, kind)), None)
+        if bound is not None:
+            bounds[bound] = getattr(m, bound)
+        elif getattr(m, "allow_inf_nan", None) is not False:
+            raise TypeError(f"no fast path for the constraint {m!r}")
     return bounds
 
 
@@ -117,6 +125,9 @@ class FastDecoder:
             return None
         if model.__pydantic_post_init__ is not None or model.__private_attributes__:
             return None  # a twin would skip them
+        decorators = model.__pydantic_decorators__  # (read only: what the model declares)
+        if any(getattr(decorators, f.name) for f in dataclasses.fields(decorators)):
+            return None  # validators (or serialisers) of the model's own: only it runs them
         fields: list[tuple[Any, ...]] = []
         for name, info in model.model_fields.items():
             if info.alias not in (None, name) or name in TAG_ATTRIBUTES:

@@ -4,12 +4,13 @@ into a read-only twin of the model."""
 from __future__ import annotations
 
 import math
+from typing import Annotated, ClassVar
 
 import ormsgpack
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pydantic import ValidationError
+from pydantic import Field, ValidationError, field_validator
 
 import schemas as s
 from schemas.codec import to_dict
@@ -159,3 +160,37 @@ def test_a_twin_is_read_only_and_its_model_re_encodes_to_the_same_bytes() -> Non
     assert s.encode(twins[0].to_model()) == payload
     with pytest.raises(AttributeError):
         twins[0].seq = 7  # type: ignore[misc]
+
+
+class _Validated(s.StreamMessage):
+    """A flat message with a validator of its own: only pydantic can run it."""
+
+    SCHEMA: ClassVar[str] = "pleura.test.Validated"
+    VERSION: ClassVar[str] = "1.0"
+    value: float = 0.0
+
+    @field_validator("value")
+    @classmethod
+    def _small(cls, v: float) -> float:
+        if abs(v) > 1.0:
+            raise ValueError("too large")
+        return v
+
+
+class _Constrained(s.StreamMessage):
+    """A flat message with a constraint a twin does not translate (a list's length)."""
+
+    SCHEMA: ClassVar[str] = "pleura.test.Constrained"
+    VERSION: ClassVar[str] = "1.0"
+    values: Annotated[list[float], Field(max_length=3)] = Field(default_factory=list)
+
+
+@pytest.mark.parametrize("model", [_Validated, _Constrained])
+def test_a_model_with_checks_a_twin_cannot_make_keeps_the_pydantic_path(model) -> None:
+    assert fast_decoder(model) is None
+    too_much = {"value": 5.0} if model is _Validated else {"values": [1.0, 2.0, 3.0, 4.0]}
+    payload = s.encode(model(epoch=1, seq=1, send_time_ns=1))
+    fields = ormsgpack.unpackb(payload)
+    fields.update(too_much)
+    with pytest.raises(s.PayloadError):
+        decode_received(ormsgpack.packb(fields), model)
