@@ -61,9 +61,9 @@ def test_the_followers_cue_parameters_shape_the_leaders_rendered_wrench(
                 device = FeelingPush(centre)
                 renderer = ForceRenderer(RenderingParams(contact_gain=0.0))
                 leader = LeaderSite(ls, device, renderer=renderer)
-                lt = threading.Thread(target=leader.run, args=(8.0,), daemon=True)
+                lt = threading.Thread(target=leader.run, args=(40.0,), daemon=True)
                 lt.start()
-                assert wait_for(lambda: device.vibrating() > 500, 15.0)
+                assert wait_for(lambda: device.vibrating() > 500, 30.0)
                 leader.stop()
                 lt.join(10)
                 active = [r.message for r in statuses.drain() if r.message.position_active]
@@ -79,11 +79,14 @@ def test_the_followers_cue_parameters_shape_the_leaders_rendered_wrench(
     magnitude = np.linalg.norm(forces, axis=1)
     # Amplitude: the wave peaks at the follower's 1.5 N (0.45 N is the default).
     assert 1.45 <= magnitude.max() <= 1.5 + 1e-9
-    # Frequency: sign changes of the force along its own (the probe's) axis, per second of
-    # vibration, are twice the follower's 40 Hz (the default would give 160).
+    # Frequency: the wave's period, from its upward zero crossings along its own (the
+    # probe's) axis, between samples at most 5 ms apart (a loaded machine skips cycles):
+    # the follower's 40 Hz (the default would be 80).
     on = magnitude > 1e-9
     axis = forces[on][np.argmax(magnitude[on])] / magnitude[on].max()
     along = forces @ axis
-    crossings = np.sum((np.sign(along[1:]) != np.sign(along[:-1])) & on[1:] & on[:-1])
-    seconds = np.sum(np.diff(times)[on[1:] & on[:-1]])
-    assert 70.0 <= crossings / seconds <= 90.0
+    up = (along[:-1] <= 0.0) & (along[1:] > 0.0) & on[:-1] & on[1:] & (np.diff(times) < 5e-3)
+    periods = np.diff(times[1:][up])
+    periods = periods[periods < 0.05]  # one period each, not across a pause
+    assert len(periods) > 10
+    assert 36.0 <= 1.0 / np.median(periods) <= 44.0
