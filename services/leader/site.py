@@ -88,6 +88,11 @@ class LeaderSite:
         self._exam_started = False
         site.extra_statistics = self.loop.link_statistics_fields
 
+    @property
+    def latest_state(self) -> Received[FollowerState] | None:
+        """The newest follower state the loop has taken in (None before the first)."""
+        return self._latest_state
+
     # -- handlers: store, never act (state and VF run in the loop's poll) --------------
     def _on_state(self, received: Received[FollowerState]) -> None:
         if self._aligned_to != received.message.epoch:

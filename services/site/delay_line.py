@@ -174,6 +174,11 @@ class DelayLine(_Counters):
         return len(self._heap)
 
     @property
+    def running(self) -> bool:
+        """Whether the release thread is alive (False once `close` has stopped it)."""
+        return self._thread.is_alive()
+
+    @property
     def margin_us(self) -> float:
         """How early the thread currently wakes before a release (then spins)."""
         return self._margin_ns / 1e3

@@ -36,6 +36,12 @@ class PhaseLock:
     shifted_ns: int = 0
     """Total shift applied so far (positive: the loop runs later)."""
 
+    @property
+    def waits_gathered(self) -> int:
+        """Waits gathered toward the next estimate (none while a shift is applied or
+        settles: those describe the old phase)."""
+        return len(self._waits)
+
     def observe(self, wait_ns: int) -> None:
         """One follower-side wait of one of our commands."""
         if self._pending_ns or self._settling:

@@ -109,5 +109,11 @@ class Publisher(MapSender, Generic[M]):
         many (0 for a stream that holds none)."""
         return 0 if self._batch is None else self._batch.flush()
 
+    @property
+    def matched(self) -> bool:
+        """Whether some subscriber, on this site or another, matches the key now (Zenoh's
+        matching status): a sample sent from then on reaches it."""
+        return bool(self._publisher.matching_status.matching)
+
     def undeclare(self) -> None:
         self._publisher.undeclare()

@@ -7,6 +7,7 @@ import threading
 import time
 
 import numpy as np
+from pleura_testing import observe_for, wait_for
 
 from services.site.delay_line import (
     RT_PRIORITY_ENV,
@@ -33,9 +34,7 @@ def test_releases_on_time_at_1khz_without_burning_a_core():
 
             line.schedule(release, deliver)
         wall0, proc0 = time.monotonic(), time.process_time()
-        deadline = time.monotonic() + 5.0
-        while len(lateness) < n and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_for(lambda: len(lateness) >= n, 5.0, 0.05)
         wall, proc = time.monotonic() - wall0, time.process_time() - proc0
     finally:
         line.close()
@@ -94,10 +93,10 @@ def test_close_discards_pending_and_stops_the_thread():
     t0 = time.monotonic()
     line.close()
     assert time.monotonic() - t0 < 1.0
-    assert not line._thread.is_alive()
+    assert not line.running
     assert line.discarded == 1 and called == []
     line.schedule(time.monotonic_ns(), lambda: called.append(2))  # after close: discarded
-    time.sleep(0.01)
+    observe_for(0.01)  # a window in which a line still running would deliver it
     assert called == [] and line.discarded == 2
 
 
@@ -111,8 +110,7 @@ def test_close_from_inside_a_delivery_does_not_deadlock():
 
     line.schedule(time.monotonic_ns(), closer)
     assert done.wait(2.0)
-    line._thread.join(1.0)
-    assert not line._thread.is_alive()
+    assert wait_for(lambda: not line.running, 1.0)
 
 
 def test_stepped_delay_line_releases_only_when_told():

@@ -45,13 +45,13 @@ def _run_once(hub, peer, cycles: int, quantum: int = 1, lookahead=None, rules=No
 
         def leader_record(k: int, deadline: int) -> None:
             leader_cycle(k, deadline)
-            state = leader._latest_state
+            state = leader.latest_state
             leader_saw.append((deadline, state.message.sim_time_ns if state else None))
 
         leader.cycle = leader_record  # type: ignore[method-assign]
 
         def record(k: int, deadline: int) -> None:
-            due = follower._commands.peek()  # what this cycle is about to drain
+            due = follower.pending_commands()  # what this cycle is about to drain
             follower.cycle(k, deadline)
             seen.extend((deadline, r.message.sim_time_ns, r.message.position) for r in due)
 

@@ -5,12 +5,17 @@ A participant slower than the driver answers once per cycle of its own."""
 from __future__ import annotations
 
 import threading
-import time
 
 import ormsgpack
 import zenoh
 from mcap.reader import make_reader
-from pleura_testing import wait_for
+from pleura_testing import (
+    observe_for,
+    wait_alive,
+    wait_declarations,
+    wait_for,
+    wait_subscribed,
+)
 
 import schemas as s
 from schemas.batch import batch_encoding
@@ -39,12 +44,13 @@ def test_held_commands_go_out_at_the_hand_off_and_arrive_one_by_one(hub_and_peer
         ).start()
         assert wait_for(lambda: len(recorder.session.info.peers_zid()) > 0)
         assert wait_for(lambda: len(tx.session.info.peers_zid()) > 1)
-        time.sleep(0.3)
+        wait_declarations(rx.session, tx.session)  # the receiver's three subscribers
+        wait_alive(tx.session, tx.keys.alive("recorder"))  # declared after its subscribers
         pub = tx.publisher(tx.keys.leader_cmd, s.LeaderCommand)
         for t in range(1, 6):
             pub.publish(**POSE, engaged=True, sim_time_ns=t * MS)
-        time.sleep(0.2)
-        assert raw == [] and sub.queued == 0  # held until the hand-off
+        observe_for(0.2)  # a window in which nothing may arrive: held until the hand-off
+        assert raw == [] and sub.queued == 0
         tx.flush_held()
         assert wait_for(lambda: sub.queued == 5)
         assert raw == [batch_encoding(s.LeaderCommand)]  # five messages, one sample
@@ -61,7 +67,9 @@ def test_held_commands_go_out_at_the_hand_off_and_arrive_one_by_one(hub_and_peer
         # the site's last held messages go out when it closes
         pub.publish(**POSE, engaged=True, sim_time_ns=7 * MS)
         pub.publish(**POSE, engaged=True, sim_time_ns=8 * MS)
-    time.sleep(0.3)  # the sender flushed as it closed; the recorder is still listening
+        recorded = recorder.received
+    # the sender flushed as it closed; the recorder, still listening, gets those two
+    assert wait_for(lambda: recorder.received >= recorded + 2)
     summary = recorder.stop()
     assert summary["dropped"] == 0
     with open(tmp_path / "lb.mcap", "rb") as f:
@@ -82,7 +90,7 @@ def test_a_malformed_batch_is_counted_and_the_stream_goes_on(hub_and_peer) -> No
     ):
         sub = rx.subscribe(rx.keys.leader_cmd, s.LeaderCommand)
         assert wait_for(lambda: len(tx.session.info.peers_zid()) > 0)
-        time.sleep(0.3)
+        assert wait_subscribed(tx.session, tx.keys.leader_cmd)
         encoding = zenoh.Encoding(batch_encoding(s.LeaderCommand))
         tx.session.put(tx.keys.leader_cmd, ormsgpack.packb([1, 2]), encoding=encoding)
         tx.session.put(tx.keys.leader_cmd, ormsgpack.packb([]), encoding=encoding)

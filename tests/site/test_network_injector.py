@@ -7,6 +7,7 @@ import time
 import tracemalloc
 
 import pytest
+from pleura_testing import wait_for
 
 from schemas import LatencyRule
 from services.site.delay_line import SteppedDelayLine
@@ -155,7 +156,7 @@ def test_real_delay_line_and_concurrent_rule_changes():
                     got.append(k)
 
             injector.route(key, "in", deliver, time.monotonic_ns())
-            time.sleep(0.0002)
+            time.sleep(0.0002)  # the sender's pace (about 5 kHz), not a wait
 
     threads = [threading.Thread(target=flip)] + [
         threading.Thread(target=send, args=(f"pleura/s/k{i}",)) for i in range(2)
@@ -166,8 +167,6 @@ def test_real_delay_line_and_concurrent_rule_changes():
         t.join(10)
     stop.set()
     threads[0].join(10)
-    deadline = time.monotonic() + 2
-    while len(got) < 1000 and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_for(lambda: len(got) >= 1000, 2.0)
     injector.close()
     assert len(got) == 1000

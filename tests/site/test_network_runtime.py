@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from pleura_testing import wait_for
+from pleura_testing import wait_for, wait_subscribed
 
 from schemas import LatencyRule, LeaderCommand, NetworkSettings
 from services.cli import net as net_cli
@@ -135,12 +135,12 @@ def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
 
 
 def test_settings_are_published_when_changed(link):
-    _follower, leader, _samples, _ = link
+    follower, leader, _samples, _ = link
     seen: list[NetworkSettings] = []
     leader.subscribe(
         leader.keys.net_settings("follower"), NetworkSettings, lambda r: seen.append(r.message)
     )
-    time.sleep(0.2)
+    assert wait_subscribed(follower.session, leader.keys.net_settings("follower"))
     set_network_rules(leader.session, SESSION, "follower", [LatencyRule(delay_ms=3.0)])
     assert wait_for(lambda: any(s.rules and s.rules[0].delay_ms == 3.0 for s in seen), 3.0)
 

@@ -40,7 +40,7 @@ def test_a_shift_is_spread_over_cycles_and_taken_the_short_way_round() -> None:
     assert sum(shifts) == -400_000 and lock.step() == 0
     # while the shift settles, waits that describe the old phase are ignored
     lock.observe(900_000)
-    assert lock._waits == []
+    assert lock.waits_gathered == 0
 
 
 def test_small_errors_are_left_alone() -> None:

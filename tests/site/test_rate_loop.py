@@ -6,6 +6,8 @@ import itertools
 import threading
 import time
 
+from pleura_testing import wait_for
+
 from services.site.clock import LockstepClock, WallClock
 from services.site.rate_loop import FixedRateLoop
 
@@ -32,7 +34,7 @@ def test_a_late_cycle_is_a_miss_and_the_loop_skips_instead_of_bursting() -> None
     def body(k: int, deadline: int) -> None:
         deadlines.append(deadline)
         if k == 20:
-            time.sleep(0.0055)  # 5.5 periods stall
+            time.sleep(0.0055)  # the stimulus: this cycle's body overruns by 5.5 periods
 
     stats = loop.run(body, max_cycles=60)
     assert stats.misses >= 1
@@ -61,9 +63,7 @@ def test_lockstep_clock_runs_exactly_the_ticks_it_is_given() -> None:
     runner.start()
     for k in range(1, 101):
         clock.advance_to(k * 1_000_000)
-        deadline = time.monotonic() + 2
-        while len(done) < k and time.monotonic() < deadline:
-            time.sleep(0.0001)
+        wait_for(lambda k=k: len(done) >= k, 2.0, 0.0001)
     clock.stop()
     runner.join(2)
     assert seen == [k * 1_000_000 for k in range(1, 101)]
@@ -80,7 +80,7 @@ def test_lockstep_runs_faster_than_real_time() -> None:
         while not loop.stopped and t < 2_000_000_000:
             t += 1_000_000
             clock.advance_to(t)
-            time.sleep(0)
+            time.sleep(0)  # (not a wait: lets the loop's thread take the GIL)
 
     t0 = time.monotonic()
     threading.Thread(target=driver, daemon=True).start()

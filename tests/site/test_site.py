@@ -11,7 +11,7 @@ import numpy as np
 import ormsgpack
 import pytest
 import zenoh
-from pleura_testing import wait_for
+from pleura_testing import observe_for, paced, wait_for, wait_queryable, wait_subscribed
 from pydantic import ValidationError
 
 import schemas as s
@@ -38,17 +38,16 @@ def _command_link(hub_and_peer) -> Iterator[tuple[Site, object]]:
     ):
         sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
         assert _connected(f, ld)
+        assert wait_subscribed(ld.session, ld.keys.leader_cmd)  # the follower's, now known
         yield ld, sub
 
 
 def test_messages_flow_with_stamps(hub_and_peer) -> None:
     with _command_link(hub_and_peer) as (ld, sub):
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
-        time.sleep(0.3)
+        assert pub.matched
         before = time.monotonic_ns()
-        for _ in range(50):
-            pub.publish(**POSE, engaged=True)
-            time.sleep(0.001)
+        paced(50, 1000.0, lambda _: pub.publish(**POSE, engaged=True))  # the stream's rate
         assert wait_for(lambda: sub.queued == 50)
         got = sub.drain()
         assert [r.message.seq for r in got] == list(range(1, 51))
@@ -60,7 +59,6 @@ def test_messages_flow_with_stamps(hub_and_peer) -> None:
 
 def test_bad_payloads_are_counted_by_reason_and_the_site_keeps_serving(hub_and_peer) -> None:
     with _command_link(hub_and_peer) as (ld, sub):
-        time.sleep(0.3)
         key = ld.keys.leader_cmd
         good = to_dict(s.LeaderCommand(epoch=9, seq=1, send_time_ns=1, **POSE))
 
@@ -95,9 +93,9 @@ def test_new_epoch_accepted_true_reordering_dropped(hub_and_peer) -> None:
         sub = f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
         with Site("leader", "t", peer, stats_period_s=0) as ld:
             assert _connected(f, ld)
-            time.sleep(0.3)
-            put = ld.session.put
             key = ld.keys.leader_cmd
+            assert wait_subscribed(ld.session, key)
+            put = ld.session.put
 
             def cmd(epoch: int, seq: int) -> bytes:
                 return s.encode(s.LeaderCommand(epoch=epoch, seq=seq, send_time_ns=seq, **POSE))
@@ -123,9 +121,10 @@ def test_restarted_site_is_a_new_epoch(hub_and_peer) -> None:
         for _ in range(2):
             with Site("leader", "t", peer, stats_period_s=0) as ld:
                 assert _connected(f, ld)
-                time.sleep(0.3)
+                pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+                assert wait_for(lambda pub=pub: pub.matched)
                 for _ in range(5):
-                    ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).publish(**POSE)
+                    pub.publish(**POSE)
                 epochs.append(ld.epoch)
                 assert wait_for(lambda: sub.queued >= 5 * len(epochs))
         got = sub.drain()
@@ -140,10 +139,10 @@ def test_late_joiner_gets_settings_liveliness_and_statistics(hub_and_peer) -> No
         "follower", "t", hub, seed=7, parameters={"rate_hz": 1000.0}, stats_period_s=0.2
     ) as f:
         f.subscribe(f.keys.leader_cmd, s.LeaderCommand)
-        time.sleep(0.3)
-        with Site("leader", "t", peer, stats_period_s=0) as ld:
+        with Site("leader", "t", peer, stats_period_s=0) as ld:  # joins after the settings
             assert _connected(f, ld)
             stats = ld.subscribe(ld.keys.net_stats("follower"), s.LinkStatistics)
+            assert wait_queryable(ld.session, ld.keys.settings_latest("follower"))
             settings = ld.query_latest(ld.keys.settings_latest("follower"), s.SiteSettings)
             assert settings is not None
             assert settings.seed == 7 and settings.parameters == {"rate_hz": 1000.0}
@@ -163,7 +162,7 @@ def test_network_settings_queryable_reads_and_sets(hub_and_peer) -> None:
         Site("leader", "t", peer, stats_period_s=0) as ld,
     ):
         assert _connected(f, ld)
-        time.sleep(0.3)
+        assert wait_queryable(ld.session, f.keys.net_control("follower"))
         replies = list(ld.session.get(f.keys.net_control("follower"), timeout=2.0))
         current = s.decode(replies[0].ok.payload.to_bytes(), s.NetworkSettings)
         assert current.rules == []
@@ -197,8 +196,9 @@ def test_zenoh_encoding_names_the_schema(hub_and_peer) -> None:
             f.keys.leader_cmd, lambda sample: seen.append(str(sample.encoding))
         )
         assert _connected(f, ld)
-        time.sleep(0.3)
-        ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).publish(**POSE)
+        pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
+        assert wait_for(lambda: pub.matched)
+        pub.publish(**POSE)
         assert wait_for(lambda: bool(seen))
     assert seen[0] == s.encoding_for(s.LeaderCommand)
     assert isinstance(zenoh.Encoding(seen[0]), zenoh.Encoding)
@@ -223,13 +223,13 @@ def test_deferred_subscription_decodes_on_the_polling_thread(hub_and_peer) -> No
         assert sub.deferred
         assert _connected(f, ld)
         pub = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand)
-        time.sleep(0.3)
+        assert wait_for(lambda: pub.matched)
         before = time.monotonic_ns()
         for _ in range(20):
             pub.publish(**POSE, engaged=True)
         ld.session.put(ld.keys.leader_cmd, b"\xc1 nope")
         assert wait_for(lambda: sub.unpolled == 21)
-        time.sleep(0.05)
+        observe_for(0.05)  # a window in which nothing may decode them but a poll
         assert threads == [] and sub.latest() is not None  # nothing ran until polled
         polled_at = time.monotonic_ns()
         assert threads == [threading.current_thread().name] * 20
@@ -295,7 +295,6 @@ def test_the_unvalidated_send_path_packs_plain_values_and_numpy_ones(hub_and_pee
             fields.update(values)
             return fields
 
-        time.sleep(0.3)
         pub.send_fields(command(**POSE, engaged=True), validate=False)
         assert not pub.packs_numpy
         with pytest.raises(ValueError, match=r"LeaderCommand on .*: orientation not set"):
@@ -372,7 +371,6 @@ def test_handlers_get_one_read_only_message_type_per_schema(hub_and_peer) -> Non
     pydantic's lax mode takes), and the newest-sample view."""
     with _command_link(hub_and_peer) as (ld, sub):
         latest = ld.subscribe_latest(ld.keys.leader_cmd, s.LeaderCommand)
-        time.sleep(0.3)
         sent = ld.publisher(ld.keys.leader_cmd, s.LeaderCommand).publish(**POSE)
         lax = to_dict(s.LeaderCommand(epoch=sent.epoch, seq=2, send_time_ns=2, **POSE))
         lax["buttons"] = "3"

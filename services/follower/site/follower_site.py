@@ -77,6 +77,12 @@ class FollowerSite:
         self.max_force_n = 0.0
         site.extra_statistics = self.loop.link_statistics_fields
 
+    def pending_commands(self) -> list[Received[LeaderCommand]]:
+        """The leader's commands received and decoded, not yet taken by a cycle (what the
+        next cycle drains, oldest first); on the wall clock they are decoded by that cycle,
+        so this is empty between cycles there."""
+        return self._commands.peek()
+
     def _on_estop(self, received: Received[EStop]) -> None:
         message = received.message
         if message.engaged != self.estopped:
