@@ -1,8 +1,9 @@
 """A receiving process for timing tests: keeps (key, payload, receive time) of every sample.
 
-Run as `python -m tests.recorder.collector PORT KEYEXPR OUT [RT_PRIORITY]`; it listens on
-loopback PORT, prints "ready", and on SIGTERM writes what it got to OUT (msgpack). With a
-priority it runs, its Zenoh threads included, under SCHED_FIFO like a real-time site.
+Run as `python tests/recorder/collector.py PORT KEYEXPR OUT [RT_PRIORITY [COUNT]]`; it
+listens on loopback PORT, prints "ready", and once it has COUNT samples (or on SIGTERM)
+writes what it got to OUT (msgpack) and exits. With a priority it runs, its Zenoh threads
+included, under SCHED_FIFO like a real-time site.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ import zenoh
 
 def main(argv: list[str]) -> int:
     port, key, out = int(argv[0]), argv[1], argv[2]
-    if len(argv) > 3:
+    count = int(argv[4]) if len(argv) > 4 else None
+    if len(argv) > 3 and int(argv[3]) > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(argv[3])))
         except (AttributeError, PermissionError, OSError) as exc:
@@ -34,6 +36,8 @@ def main(argv: list[str]) -> int:
         def on_sample(sample: zenoh.Sample) -> None:
             now = time.monotonic_ns()
             got.append((str(sample.key_expr), sample.payload.to_bytes(), now))
+            if count is not None and len(got) >= count:
+                done.set()
 
         session.declare_subscriber(key, on_sample)
         print("ready", flush=True)

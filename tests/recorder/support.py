@@ -2,30 +2,25 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import socket
 import subprocess
-import sys
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import zenoh
 from mcap.reader import make_reader
+from mcap.records import Metadata
+from pleura_testing import (  # noqa: F401 (the recorder tests' helpers, in one place)
+    CliProcess,
+    cli_env,
+    free_port,
+    paced,
+    pleura_argv,
+    wait_alive,
+)
 
+from services.recorder.recovery import read_messages, read_records
 from services.site.zenoh_config import TransportOptions
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def free_port() -> int:
-    """A loopback TCP port nobody listens on now (unique per call within this run)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def hub(port: int) -> TransportOptions:
@@ -42,101 +37,28 @@ def endpoint_args(port: int) -> list[str]:
     return ["--connect", f"tcp/127.0.0.1:{port}", "--listen", "tcp/127.0.0.1:0"]
 
 
-def cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "services.cli", *args]
-
-
-def run_cli(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
+def run_cli(*args: str, cwd: Path, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
+    """`pleura ARGS` to its end, run in `cwd` (a temporary directory)."""
     return subprocess.run(
-        cli(*args), cwd=REPO, capture_output=True, text=True, timeout=timeout, env=_env()
-    )
+        pleura_argv(*args), cwd=cwd, capture_output=True, text=True, timeout=timeout,
+        env=cli_env(),
+    )  # fmt: skip
 
 
-def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+def written_so_far(path: Path, key: str) -> list[bytes]:
+    """The payloads on `key` a recorder still writing has put in its file so far (up to its
+    last closed chunk)."""
+    return [message.data for topic, message in read_messages(path) if topic == key]
 
 
-class CliProcess:
-    """A long-running `pleura VERB` subprocess whose stdout is collected line by line."""
-
-    def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen(
-            cli(*args), cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            env=_env(),
-        )
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip("\n"))
-
-    def wait_for_line(self, text: str, timeout: float = 20.0) -> str:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for line in list(self.lines):
-                if text in line:
-                    return line
-            if self.proc.poll() is not None:
-                break
-            time.sleep(0.02)
-        raise AssertionError(f"no line with {text!r}; stdout {self.lines}; "
-                             f"stderr {self.stderr_now()}")
-
-    def stderr_now(self) -> str:
-        if self.proc.poll() is None or self.proc.stderr is None:
-            return "(running)"
-        return self.proc.stderr.read()
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 30.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            rc = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.kill()
-            raise
-        self._reader.join(timeout=5)
-        return rc
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-        self.proc.wait(timeout=10)
-
-    def wait(self, timeout: float = 60.0) -> int:
-        rc = self.proc.wait(timeout=timeout)
-        self._reader.join(timeout=5)
-        return rc
-
-
-def wait_alive(session: zenoh.Session, key: str, timeout: float = 15.0) -> None:
-    """Until a liveliness token on `key` is visible from `session`."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if any(r.ok is not None for r in session.liveliness().get(key, timeout=0.5)):
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"no liveliness token on {key}")
-
-
-def paced(count: int, rate_hz: float, body: Any) -> None:
-    """Call body(i) for i < count on an absolute schedule at rate_hz."""
-    period = int(1e9 / rate_hz)
-    start = time.monotonic_ns() + period
-    for i in range(count):
-        target = start + i * period
-        while True:
-            remaining = target - time.monotonic_ns()
-            if remaining <= 0:
-                break
-            time.sleep(remaining / 1e9 if remaining > 200_000 else 0)
-        body(i)
+def metadata_so_far(path: Path) -> dict[str, dict[str, str]]:
+    """The metadata records a recorder still writing has put in its file so far (it writes
+    each one at once, outside the chunks), merged by name."""
+    merged: dict[str, dict[str, str]] = {}
+    for record in read_records(path):
+        if isinstance(record, Metadata):
+            merged.setdefault(record.name, {}).update(record.metadata)
+    return merged
 
 
 @dataclass

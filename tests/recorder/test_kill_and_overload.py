@@ -9,13 +9,24 @@ import time
 
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
+from pleura_testing import wait_for
 
 from schemas import LeaderCommand, SessionKeys, decode
 from services.recorder.recovery import ReadState, read_records
 from services.site.qos import StreamKind
 from services.site.site import Site
 
-from .support import CliProcess, endpoint_args, free_port, hub, metadata, paced, run_cli, wait_alive
+from .support import (
+    CliProcess,
+    endpoint_args,
+    free_port,
+    hub,
+    metadata,
+    metadata_so_far,
+    paced,
+    run_cli,
+    wait_alive,
+)
 
 SESSION = "kill1"
 KEYS = SessionKeys(SESSION)
@@ -23,7 +34,7 @@ KEYS = SessionKeys(SESSION)
 
 def _start_recorder(path, port, *extra: str) -> CliProcess:
     recorder = CliProcess("record", "-o", str(path), "--session", SESSION, *extra,
-                          *endpoint_args(port))
+                          *endpoint_args(port), cwd=path.parent)
     recorder.wait_for_line("(ready)")
     return recorder
 
@@ -69,12 +80,12 @@ def test_sigkilled_recording_is_readable_and_recoverable(tmp_path):
     last_sent = sent_ns[cmd_seqs[-1] - 1]
     assert killed_ns - last_sent < 1.0e9  # lost at most about one chunk interval (+ slack)
 
-    result = run_cli("inspect", str(path))
+    result = run_cli("inspect", str(path), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "NOT FINISHED" in result.stdout and "--recover" in result.stdout
 
     fixed = tmp_path / "fixed.mcap"
-    result = run_cli("inspect", "--recover", str(path), "-o", str(fixed))
+    result = run_cli("inspect", "--recover", str(path), "-o", str(fixed), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "finished, indexed" in result.stdout
     with open(fixed, "rb") as stream:
@@ -100,7 +111,16 @@ def test_a_full_queue_is_counted(tmp_path):
             cmd = site.publisher(KEYS.leader_cmd, LeaderCommand, StreamKind.EVENT)
             paced(400, 1000.0, lambda i: cmd.publish(position=(0.0, 0.0, 0.3),
                                                      orientation=(1.0, 0.0, 0.0, 0.0)))
-            time.sleep(0.5)
+            # A mark after the commands, on the same priority (EVENT): once the recorder has
+            # taken it (its metadata record is in the file) it has taken all 400 before it.
+            site.publish_settings(commands_sent=400)
+
+            def marked() -> bool:
+                settings = metadata_so_far(path).get("pleura.site_settings", {})
+                ours = json.loads(settings.get(f"{SESSION}/leader", "{}"))
+                return ours.get("parameters", {}).get("commands_sent") == 400
+
+            assert wait_for(marked, 20.0, 0.05)
         finally:
             rc = recorder.stop(signal.SIGTERM)
     assert rc == 0  # SIGTERM stops it as cleanly as Ctrl-C

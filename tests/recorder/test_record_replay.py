@@ -11,10 +11,12 @@ import json
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import msgpack
 import numpy as np
 import pytest
+from pleura_testing import wait_for
 
 from schemas import (
     AnatomyModel,
@@ -31,7 +33,6 @@ from services.site.qos import StreamKind
 from services.site.site import Site
 
 from .support import (
-    REPO,
     CliProcess,
     Collector,
     Got,
@@ -43,7 +44,10 @@ from .support import (
     recorded,
     run_cli,
     wait_alive,
+    written_so_far,
 )
+
+COLLECTOR = Path(__file__).with_name("collector.py")
 
 SESSION = "rec1"
 KEYS = SessionKeys(SESSION)
@@ -71,15 +75,24 @@ def recording(tmp_path_factory):
     )
     with site:
         model = _model()
-        site.declare_latest(KEYS.anatomy_latest, lambda: model)
+        asked: list[int] = []
+
+        def latest_model() -> AnatomyModel:
+            asked.append(time.monotonic_ns())
+            return model
+
+        site.declare_latest(KEYS.anatomy_latest, latest_model)
         recorder = CliProcess(
             "record", "-o", str(path), "--session", SESSION, "--chunk-interval", "0.25",
-            *endpoint_args(port),
+            *endpoint_args(port), cwd=path.parent,
         )
         try:
             recorder.wait_for_line("(ready)")
             wait_alive(site.session, KEYS.alive("recorder"))
-            time.sleep(0.5)  # the recorder's `latest` queries are answered meanwhile
+            # The recorder asks a site it sees for its settings, its network settings and
+            # the anatomy model, in that order: once it has asked for the model, the three
+            # answers are on their way.
+            assert wait_for(lambda: bool(asked), 10.0)
             # EVENT QoS (congestion BLOCK): on this shared 2-core machine a live control
             # stream (DROP) can lose samples at the publisher, which is not under test here.
             cmd = site.publisher(KEYS.leader_cmd, LeaderCommand, StreamKind.EVENT)
@@ -96,7 +109,10 @@ def recording(tmp_path_factory):
                     site.publish_settings(gain=4.0)
 
             paced(N_CMD, 1000.0, tick)
-            time.sleep(0.3)
+            # the last command written (EVENT QoS: none lost), as its chunk closes
+            assert wait_for(
+                lambda: written_so_far(path, KEYS.leader_cmd)[-1:] == sent[-1:], 10.0, 0.05
+            )
         finally:
             rc = recorder.stop()
         assert rc == 0, recorder.stderr_now()
@@ -145,15 +161,15 @@ def test_metadata_reproduces_the_run(recording):
     assert meta["pleura.summary"]["dropped"] == "0"
 
 
-def test_inspect_prints_channels_counts_rates_and_metadata(recording):
-    result = run_cli("inspect", str(recording["path"]))
+def test_inspect_prints_channels_counts_rates_and_metadata(recording, tmp_path):
+    result = run_cli("inspect", str(recording["path"]), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert "finished, indexed" in out
     line = next(x for x in out.splitlines() if KEYS.leader_cmd in x)
     assert "pleura.LeaderCommand" in line and f" {N_CMD} " in line
     assert "pleura.site_settings" in out and MODEL_ID in out
-    as_json = json.loads(run_cli("inspect", "--json", str(recording["path"])).stdout)
+    as_json = json.loads(run_cli("inspect", "--json", str(recording["path"]), cwd=tmp_path).stdout)
     channel = next(c for c in as_json["channels"] if c["key"] == KEYS.leader_cmd)
     assert channel["count"] == N_CMD
     assert 950 < channel["rate_hz"] < 1050
@@ -174,18 +190,20 @@ def test_replay_reproduces_keys_bytes_and_timing(recording, tmp_path):
     rows = recorded(recording["path"])
     out = tmp_path / "got.msgpack"
     receiver = subprocess.Popen(
-        [sys.executable, "-m", "tests.recorder.collector", str(port), "pleura/**", str(out),
-         "30"], cwd=REPO, stdout=subprocess.PIPE, text=True,
+        [sys.executable, str(COLLECTOR), str(port), "pleura/**", str(out), "30", str(len(rows))],
+        cwd=tmp_path, stdout=subprocess.PIPE, text=True,
     )
     try:
         assert receiver.stdout is not None and receiver.stdout.readline().strip() == "ready"
         replay = run_cli("replay", str(recording["path"]), "--wait-matching", "10",
-                         "--congestion", "block", "--rt-priority", "20", *endpoint_args(port))
+                         "--congestion", "block", "--rt-priority", "20", *endpoint_args(port),
+                         cwd=tmp_path)
         assert replay.returncode == 0, replay.stderr
-        time.sleep(0.2)
+        receiver.wait(timeout=20)  # it stops once it has got as many samples as were sent
     finally:
-        receiver.terminate()
-        receiver.wait(timeout=20)
+        if receiver.poll() is None:
+            receiver.terminate()
+            receiver.wait(timeout=20)
     got = [Got(k, bytes(p), t) for k, p, t in msgpack.unpackb(out.read_bytes())]
     report = json.loads(replay.stdout.strip().splitlines()[-1])
     assert report["published"] == len(rows) and report["passes"] == 1
@@ -210,7 +228,7 @@ def _receiving_site(port: int) -> Site:
     return Site("follower", SESSION, hub(port), stats_period_s=0)
 
 
-def test_looped_replay_is_accepted_with_a_new_epoch_per_pass(recording):
+def test_looped_replay_is_accepted_with_a_new_epoch_per_pass(recording, tmp_path):
     rows = recorded(recording["path"])
     file_start = rows[0][2]
     cmd_times = [t for k, _, t in rows if k == KEYS.leader_cmd]
@@ -223,10 +241,12 @@ def test_looped_replay_is_accepted_with_a_new_epoch_per_pass(recording):
         replay = run_cli("replay", str(recording["path"]), "--loops", "3",
                          "--start", f"{start_s:.9f}", "--duration", "0.5",
                          "--keys", KEYS.leader_cmd, "--wait-matching", "10",
-                         *endpoint_args(port))
+                         *endpoint_args(port), cwd=tmp_path)
         assert replay.returncode == 0, replay.stderr
-        time.sleep(0.2)
         seq = sub.counters[KEYS.leader_cmd].sequence
+        # Until the three passes are in (or known lost: the bounds below allow a few, and
+        # a loss at the very end is waited for in vain, up to the timeout).
+        wait_for(lambda: seq.received + seq.lost >= 3 * expected, 3.0)
         assert 450 < expected < 550
         # Live QoS (control stream: DROP) may lose a few samples on a loaded machine; what
         # must not happen is a pass looking like reordering or duplication.
@@ -259,16 +279,15 @@ def test_true_reordering_in_one_epoch_is_detected(tmp_path):
     with _receiving_site(port) as site:
         sub = site.subscribe(KEYS.leader_cmd, LeaderCommand)
         replay = run_cli("replay", str(path), "--wait-matching", "10", "--congestion", "block",
-                         *endpoint_args(port))
+                         *endpoint_args(port), cwd=tmp_path)
         assert replay.returncode == 0, replay.stderr
-        time.sleep(0.2)
         seq = sub.counters[KEYS.leader_cmd].sequence
-        assert seq.received == 7
+        assert wait_for(lambda: seq.received == 7)
         assert seq.reordered == 1
         assert [r.message.seq for r in sub.drain()] == [1, 2, 3, 5, 6, 7]
 
 
-def test_remap_session_drives_another_sessions_keys(recording):
+def test_remap_session_drives_another_sessions_keys(recording, tmp_path):
     port = free_port()
     other = SessionKeys("other")
     from services.site.zenoh_config import open_session
@@ -278,9 +297,13 @@ def test_remap_session_drives_another_sessions_keys(recording):
         to_original = Collector(session, KEYS.all)
         replay = run_cli("replay", str(recording["path"]), "--remap-session", "other",
                          "--rate", "4", "--wait-matching", "10", "--congestion", "block",
-                         *endpoint_args(port))
+                         *endpoint_args(port), cwd=tmp_path)
         assert replay.returncode == 0, replay.stderr
-        time.sleep(0.2)
+
+        def commands() -> int:
+            return sum(1 for g in list(to_other.got) if g.key == other.leader_cmd)
+
+        assert wait_for(lambda: commands() >= len(recording["sent"]))
     assert to_original.got == []
     cmd = [g.payload for g in to_other.got if g.key == other.leader_cmd]
     assert cmd == recording["sent"]
