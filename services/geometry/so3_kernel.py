@@ -9,6 +9,9 @@ building a 3×3 array from nine Python floats costs ~4 µs).
 
 Used by the orientation fixture (`services.vf.orientation_kernel`: products, exp, log) and
 the impedance law (`services.follower.control.impedance_kernel`: a bᵀ and Pinocchio's log).
+numba's on-disk cache checks only a kernel's own source file: after editing `so3`, delete
+the `__pycache__` folders of those two modules (or touch them) so that their kernels are
+compiled again with the new twins.
 """
 
 from __future__ import annotations
