@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 from pleura_testing import wait_for
@@ -32,10 +31,9 @@ def test_the_camera_process_publishes_both_views(hub_and_peer) -> None:
         frames = follower.subscribe("pleura/camproc/follower/camera/*", CameraFrame)
         state = follower.publisher(follower.keys.follower_state, FollowerState)
 
-        def publish() -> None:
-            while not stop.is_set():
+        def publish() -> None:  # a stand-in follower: its state at about 200 Hz
+            while not stop.wait(0.005):
                 state.publish(**fields)
-                time.sleep(0.005)
 
         feeder = threading.Thread(target=publish, daemon=True)
         feeder.start()

@@ -11,8 +11,6 @@ import pytest
 from services.geometry import so3
 from services.ultrasound.pleura_surface import loft_between
 
-RUNS = Path(__file__).resolve().parents[2] / "runs"
-
 
 def test_the_pleura_is_lofted_only_where_ribs_run_side_by_side() -> None:
     along = np.linspace(0.0, 0.10, 51)[:, None]
@@ -47,15 +45,16 @@ def test_scan_lines_on_the_phantom(scene, poses) -> None:
 
 
 @pytest.mark.slow
-def test_the_four_exam_points_of_the_default_patient_give_valid_frames() -> None:
+def test_the_four_exam_points_of_the_default_patient_give_valid_frames(
+    default_patient_root: Path,
+) -> None:
     """At each exam point, probe normal to the skin with its lateral axis along the ribs, the
     ground truth's pleura shows through the intercostal space (the subject's own ribs, not
-    the fitted model's). The patient is made as the demo makes it, when it is not there."""
-    from services.demo.default_patient import default_patient
+    the fitted model's). The patient is the session's, made as the demo makes it."""
     from services.ultrasound.ground_truth_io import load_ground_truth
     from services.ultrasound.simulator import UltrasoundSimulator
 
-    subject = default_patient(RUNS)
+    subject = default_patient_root / "subjects" / "default"
     scene = load_ground_truth(subject)
     simulator = UltrasoundSimulator(scene)
     with np.load(subject / "ground_truth" / "anatomy.npz") as data:

@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 from pleura_testing import wait_for
@@ -35,10 +34,9 @@ def test_the_us_process_publishes_frames_of_the_follower_pose(hub_and_peer, pose
         frames = follower.subscribe(follower.keys.follower_us, UltrasoundFrame)
         state = follower.publisher(follower.keys.follower_state, FollowerState)
 
-        def publish() -> None:
-            while not stop.is_set():
+        def publish() -> None:  # a stand-in follower: its state at about 500 Hz
+            while not stop.wait(0.002):
                 state.publish(**fields)
-                time.sleep(0.002)
 
         feeder = threading.Thread(target=publish, daemon=True)
         feeder.start()

@@ -6,7 +6,7 @@ import threading
 import time
 
 import numpy as np
-from pleura_testing import wait_for
+from pleura_testing import observe_for, wait_for
 
 from schemas import ExamEvent, FollowerState, UltrasoundFrame
 from services.site.site import Site
@@ -47,10 +47,9 @@ def test_frames_at_25_hz_and_the_acquisition_events(hub_and_peer, simulator, pos
         state = follower.publisher(follower.keys.follower_state, FollowerState)
 
         def follower_loop() -> None:  # a stand-in follower: its state at 500 Hz
-            while not stop.is_set():
+            while not stop.wait(0.002):
                 if publishing.is_set():
                     state.publish(**pose["fields"])
-                time.sleep(0.002)
 
         feeder = threading.Thread(target=follower_loop, daemon=True)
         feeder.start()
@@ -93,9 +92,17 @@ def test_frames_at_25_hz_and_the_acquisition_events(hub_and_peer, simulator, pos
                 assert wait_for(lambda: any(not r.message.valid for r in frames.drain()), 1.0)
                 # The follower falls silent: frames stop once its last state is 0.5 s old.
                 publishing.clear()
-                time.sleep(0.7)
-                frames.drain()
-                time.sleep(0.5)
+                silent_ns = time.monotonic_ns()
+                last = [silent_ns]
+
+                def stopped() -> bool:  # the state is stale, and no frame for 5 periods
+                    arrived = frames.drain()
+                    last[0] = arrived[-1].recv_ns if arrived else last[0]
+                    now = time.monotonic_ns()
+                    return now - silent_ns > 500_000_000 and now - last[0] > 200_000_000
+
+                assert wait_for(stopped, 3.0)
+                observe_for(0.5)  # and a window in which none comes
                 assert frames.drain() == []
             finally:
                 us.stop()
