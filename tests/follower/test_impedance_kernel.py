@@ -23,7 +23,8 @@ RTOL = 1e-9
 
 def reference_dynamics(model: RobotModel, q: np.ndarray, dq: np.ndarray) -> RobotDynamics:
     """RobotModel.compute as numpy and LAPACK calls (the formulation before the kernel)."""
-    jac = pin.computeFrameJacobian(model.model, model.data, q, model.tcp_frame_id, model._frame)
+    frame = model.jacobian_frame
+    jac = pin.computeFrameJacobian(model.model, model.data, q, model.tcp_frame_id, frame)
     mass = pin.crba(model.model, model.data, q)
     nle = pin.nonLinearEffects(model.model, model.data, q, dq)
     chol_m, info = lapack.dpotrf(mass, lower=1, clean=1)
@@ -215,7 +216,7 @@ def test_symmetric_eigen_decomposes(case):
     elif case == "diagonal":
         a = np.diag([3.0, 1.0, 2.0, 0.0, 7.0, 7.0])
     w, v = np.empty(6), np.empty((6, 6))
-    impedance_kernel._symmetric_eigen(a.copy(), w, v)
+    impedance_kernel.symmetric_eigen(a.copy(), w, v)
     close(v @ np.diag(w) @ v.T, a)
     close(v.T @ v, np.eye(6))
     close(np.sort(w), np.linalg.eigvalsh(a))
@@ -229,7 +230,7 @@ def test_flange_wrench_is_the_tool_balance(sim):
     force = rotation @ sim.data.sensordata[s.force_sensor_adr : s.force_sensor_adr + 3]
     torque = rotation @ sim.data.sensordata[s.torque_sensor_adr : s.torque_sensor_adr + 3]
     tcp = sim.data.site_xpos[s.tcp_site]
-    weight = sim._tool_mass * np.asarray(sim.model.opt.gravity)
+    weight = sim.tool_mass_kg * np.asarray(sim.model.opt.gravity)
     moment = (
         -torque
         - np.cross(sim.data.site_xpos[s.flange_site] - tcp, force)

@@ -123,7 +123,7 @@ def test_out_of_order_and_repeated_sequence_numbers_are_dropped():
     assert gate.rejections == {"repeated": 1, "out_of_order": 1}
     out = gate.step(now, START, Q)
     assert out.dropped == ["repeated", "out_of_order"]
-    assert gate._latest.position == (0.86, 0.0, 0.4)
+    assert gate.latest.position == (0.86, 0.0, 0.4)
 
 
 def test_a_new_epoch_re_engages_through_the_same_checks():
@@ -155,7 +155,7 @@ def test_non_finite_and_bad_quaternions_are_rejected_with_a_reason():
         assert gate.receive(command, now) == reason
     assert gate.rejections == {"non_finite": 3, "quaternion_norm": 2}
     assert gate.receive(leader.command(now, orientation=(1.02, 0, 0, 0)), now) is None
-    assert gate._latest.orientation == (1.0, 0.0, 0.0, 0.0)  # normalised
+    assert gate.latest.orientation == (1.0, 0.0, 0.0, 0.0)  # normalised
 
 
 def test_rejected_commands_are_not_fresh():
@@ -261,4 +261,4 @@ def test_rtt_comes_only_from_echoes_of_our_own_epoch():
         now += MS
     stats = gate.monitor.statistics(now - MS)
     assert stats.rtt_s == pytest.approx(0.002)
-    assert len(gate.monitor._rtts) == 150
+    assert gate.monitor.rtt_samples == 150

@@ -24,8 +24,8 @@ def test_fixture_worker_leaves_the_loops_real_time_class() -> None:
         "    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))\n"
         "except PermissionError:\n"
         "    print('no-permission'); raise SystemExit\n"
-        "from services.follower.core.fixture_slot import _background_priority\n"
-        "_background_priority()\n"
+        "from services.follower.core.fixture_slot import background_priority\n"
+        "background_priority()\n"
         "print(os.sched_getscheduler(0) == os.SCHED_OTHER, os.nice(0))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -141,7 +141,7 @@ def task_space_terms(
 
 
 @njit(cache=True)
-def _symmetric_eigen(a: np.ndarray, w: np.ndarray, v: np.ndarray) -> None:
+def symmetric_eigen(a: np.ndarray, w: np.ndarray, v: np.ndarray) -> None:
     """Eigenvalues w and eigenvectors v (columns) of symmetric `a` by cyclic Jacobi
     rotations (a is overwritten); to rounding, as LAPACK's but with no call, copy or
     workspace: on a 6×6 it converges in 4–5 sweeps."""
@@ -259,7 +259,7 @@ def impedance_law(
             scaled_sq[a, b] = s
             scaled_sq[b, a] = s
     w, v = np.empty(m), np.empty((m, m))
-    _symmetric_eigen(scaled_sq, w, v)
+    symmetric_eigen(scaled_sq, w, v)
     bv = np.empty((m, m))
     for i in range(m):
         for j in range(m):

@@ -76,6 +76,11 @@ class RobotModel:
         """A reference into Data (updated in place by the kinematics), not a copy."""
         self.compute(self.q_middle, np.zeros(self.n_joints))  # warm-up: compile/load kernel
 
+    @property
+    def jacobian_frame(self) -> pin.ReferenceFrame:
+        """The frame of the TCP Jacobians: LOCAL_WORLD_ALIGNED (base axes, at the TCP)."""
+        return self._frame
+
     def compute(self, q: np.ndarray, dq: np.ndarray) -> RobotDynamics:
         """All per-cycle dynamics at (q, dq) (~18 µs on the 2-core dev VM).
 

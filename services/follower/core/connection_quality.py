@@ -130,6 +130,11 @@ class ConnectionQualityMonitor:
         while self._rtts and self._rtts[0][0] < horizon:
             self._rtt_sum -= self._rtts.popleft()[1]
 
+    @property
+    def rtt_samples(self) -> int:
+        """Round trips in the window as of the last `statistics` (echoes of our epoch)."""
+        return len(self._rtts)
+
     def statistics(self, now_ns: int) -> LinkStatistics:
         self._expire(now_ns)
         n = len(self._arrivals)

@@ -36,7 +36,7 @@ from services.vf import (
 log = logging.getLogger("pleura.follower.vf")
 
 
-def _background_priority() -> None:
+def background_priority() -> None:
     """The worker yields to the site. It is spawned from the follower's SCHED_FIFO thread
     and would inherit that class, and a build of several seconds at the loop's priority
     starves it; back to ordinary scheduling, niced, after the leader, recorder and the rest."""
@@ -106,7 +106,7 @@ class FixtureSlot:
         are not for the loop's time."""
         if self._executor is None:
             self._executor = ProcessPoolExecutor(
-                1, mp_context=mp.get_context("spawn"), initializer=_background_priority
+                1, mp_context=mp.get_context("spawn"), initializer=background_priority
             )
         return self._executor.submit(_noop)
 

@@ -87,7 +87,9 @@ class GateOutput(NamedTuple):
     """Reasons of the commands dropped since the previous step."""
 
 
-class _Accepted(NamedTuple):
+class AcceptedCommand(NamedTuple):
+    """A leader command as the gate accepted it (orientation normalised)."""
+
     position: Vector3
     orientation: Quat
     engaged: bool
@@ -115,7 +117,7 @@ class SafetyGate:
         self.orientation: Quat = normalise(orientation)
         self.rejections: Counter[str] = Counter()
         self.clamped = 0
-        self._latest: _Accepted | None = None
+        self._latest: AcceptedCommand | None = None
         self._epoch: int | None = None
         self._last_seq: int | None = None
         self._epoch_changed = False
@@ -123,6 +125,11 @@ class SafetyGate:
         self._retract_target: Vector3 | None = None
         self._timeout_ns = round(self.config.command_timeout_s * 1e9)
         self._outage_ns = round(self.config.outage_timeout_s * 1e9)
+
+    @property
+    def latest(self) -> AcceptedCommand | None:
+        """The last command accepted (None before the first): what the gate tracks."""
+        return self._latest
 
     # arrivals ---------------------------------------------------------------------------
     def receive(self, command: Any, receive_ns: int) -> str | None:
@@ -147,7 +154,7 @@ class SafetyGate:
         if not check.ok:
             return self._drop(check.reason or "invalid")
         self.clamped += check.clamped
-        self._latest = _Accepted(
+        self._latest = AcceptedCommand(
             check.position,
             check.orientation,
             bool(command.engaged),

@@ -74,6 +74,11 @@ class SimRobot:
         mujoco.mj_step(self.model, self.data)
 
     # simulation views -----------------------------------------------------------------
+    @property
+    def tool_mass_kg(self) -> float:
+        """Mass of the tool (probe and flange adapter: the tool body's subtree), kg."""
+        return self._tool_mass
+
     def flange_wrench_at_tcp(self) -> np.ndarray:
         """External wrench on the tool at the TCP (base frame) from the flange F/T sensor.
 
