@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     )
     with site:
         attach_clock(clock, site)
-        device, exam = _device_and_exam(args, site)
+        device, exam = device_and_exam(args, site)
         leader = LeaderSite(
             site,
             device,
@@ -153,7 +153,9 @@ def _report_rtt_in_statistics(site, leader) -> None:
     site.statistics = with_rtt
 
 
-def _device_and_exam(args: argparse.Namespace, site):
+def device_and_exam(args: argparse.Namespace, site):
+    """The device and the exam runner (or None) that `pleura leader ARGS` drives on `site`:
+    what `--device` and `--exam` choose."""
     if args.device == "figure-eight":
         from services.leader.scripted_device import FigureEightDevice
 

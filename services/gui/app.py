@@ -131,7 +131,7 @@ class GuiApp:
                 hint="Engage, then drag the gizmo; the probe follows it from where it is.",
             )  # fmt: skip
             self.nudge = gui.add_button_group("Nudge gizmo 5 mm", list(NUDGES))
-            self.nudge.on_click(lambda event: self._nudge(event.target.value))
+            self.nudge.on_click(lambda event: self.nudge_gizmo(event.target.value))
             self.top_down = gui.add_checkbox("Top-down view (reference axes)", False)
             self.reset_view = gui.add_button("View from the robot side")
             self.reset_view.on_click(lambda event: self._robot_side_view(event.client))
@@ -148,8 +148,9 @@ class GuiApp:
             self.exam_bar = gui.add_progress_bar(0.0, color="blue")
             self.exam_md = gui.add_markdown("exam: not started")
 
-    def _nudge(self, which: str) -> None:
-        """Move the gizmo 5 mm along a base axis (fine positioning without dragging)."""
+    def nudge_gizmo(self, which: str) -> None:
+        """Move the gizmo 5 mm along a base axis, `which` one of the nudge buttons ("+x",
+        "-z", ...): what a click on one does (fine positioning without dragging)."""
         step = np.asarray(NUDGES[which], float) * NUDGE_M
         self.gizmo.position = tuple(np.asarray(self.gizmo.position, float) + step)
 

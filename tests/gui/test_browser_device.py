@@ -97,7 +97,7 @@ def test_a_person_runs_the_exam_protocol_with_the_browser_device(hub_and_peer) -
 
     from pleura_testing import wait_for
 
-    from services.cli.leader import _device_and_exam, register
+    from services.cli.leader import device_and_exam, register
     from services.site.site import Site
 
     parser = argparse.ArgumentParser()
@@ -110,7 +110,7 @@ def test_a_person_runs_the_exam_protocol_with_the_browser_device(hub_and_peer) -
         "leader", "bx", peer, stats_period_s=0
     ) as site:
         events = gui.subscribe(gui.keys.exam_events, s.ExamEvent)
-        device, exam = _device_and_exam(args, site)
+        device, exam = device_and_exam(args, site)
         assert isinstance(device, BrowserDevice)
         assert exam is not None and exam.operator is None
         assert exam.protocol.plan.points == ("right_ics2_mcl", "left_ics4_mcl")

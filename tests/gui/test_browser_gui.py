@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 import shutil
-import time
 
 import numpy as np
 import pytest
@@ -87,8 +86,13 @@ def test_the_gui_in_chromium_shows_live_values_and_drives_the_reference(tmp_path
                 assert wait_for(clutch_sent, 30.0, 0.2), "the GUI did not send the clutch"
                 g0 = inputs.latest().message.position[0]
                 for _ in range(4):  # 4 × 5 mm toward the robot (away from the patient)
+                    before = inputs.latest().message.position[0]
                     assert click_text(driver, "button", "-x")
-                    time.sleep(0.3)
+
+                    def nudged(before: float = before) -> bool:
+                        return inputs.latest().message.position[0] < before - 0.001
+
+                    wait_for(nudged, 10.0, 0.1)  # the click taken (checked below, all four)
                 assert wait_for(lambda: inputs.latest().message.position[0] < g0 - 0.015, 30.0)
 
                 def moved() -> bool:

@@ -58,11 +58,10 @@ def test_the_scene_has_every_element_after_one_frame(messages) -> None:
         feed = FakeFeed(_snapshot(messages))
         app = GuiApp(server, feed)  # type: ignore[arg-type]
         app.step()
-        nodes = server.scene._handle_from_node_name
         for name in ("/anatomy/skin", "/anatomy/ribs/left_3", "/anatomy/points/R2", "/probe",
                      "/reference", "/reference/ghost", "/constrained", "/force",
                      "/fixtures/correction", "/operator/gizmo"):  # fmt: skip
-            assert name in nodes, name
+            assert server.scene.get_handle_by_name(name) is not None, name
         assert app.cones[1].visible and not app.cones[0].visible and not app.cones[2].visible
         assert app.vf_md.content.startswith("VF: ON")
         assert "link: good" in app.link_md.content
@@ -73,7 +72,7 @@ def test_the_scene_has_every_element_after_one_frame(messages) -> None:
         assert feed.inputs[-1][2] is False
         assert np.allclose(feed.inputs[-1][0], messages["pleura.FollowerState"].tcp_position)
         app.clutch.value = True
-        app._nudge("+x")
+        app.nudge_gizmo("+x")
         app.feed.snapshot = Snapshot(state=messages["pleura.FollowerState"])
         app.step()
         sent_p, _, clutch = feed.inputs[-1]
