@@ -30,7 +30,7 @@ def synthesised(name: str, root: Path) -> Path:
         return folder
     closer = 0.0
     while True:
-        _synth(name, folder, closer)
+        synthesise(name, folder, closer)
         missed = out_of_reach(exam_point_reach(folder))
         if not missed or closer >= PLACEMENT_MAX_M - 1e-9:
             break
@@ -43,7 +43,9 @@ def synthesised(name: str, root: Path) -> Path:
     return folder
 
 
-def _synth(name: str, folder: Path, closer_m: float) -> None:
+def synthesise(name: str, folder: Path, closer_m: float) -> None:
+    """Patient `name` (its seed from its number) into `folder`, stood `closer_m` closer to
+    the robot than drawn."""
     print(f"  synthesising patient {name} (seed {patient_seed(name)}) ...", flush=True)
     commands.synth(name, patient_seed(name), folder, closer_m=closer_m)
 

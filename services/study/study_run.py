@@ -125,7 +125,7 @@ def run_study(
             records[trial.trial_id] = record
             if rows is not None:
                 rows_by_trial[trial.trial_id] = rows
-            _save(*saved)
+            save_study(*saved)
             done.append(time.monotonic())
             print(f"  {progress(len(done), len(to_run), done[-1] - trials_started)}", flush=True)
 
@@ -134,7 +134,7 @@ def run_study(
     trials_started = time.monotonic()
     with ThreadPoolExecutor(max(1, jobs)) as pool:
         list(pool.map(one, to_run))
-    return _save(*saved)
+    return save_study(*saved)
 
 
 def progress(done: int, total: int, elapsed_s: float) -> str:
@@ -144,9 +144,11 @@ def progress(done: int, total: int, elapsed_s: float) -> str:
     return f"{done}/{total} trials done, {elapsed_s / 60:.0f} min so far{eta}"
 
 
-def _save(
+def save_study(
     out, design, trials, records, rows_by_trial, started, prepared_s, reach, prior_wall_s
 ) -> dict:
+    """Write the study's state to `out` (study.json with its timing, trials.json,
+    results.csv), each file whole or not at all; returns the timing."""
     ok = [r for r in records.values() if r["status"] == "ok"]
     sim_s = sum(r["sim_s"] for r in ok)
     trial_wall = sum(r["wall_s"] for r in ok)

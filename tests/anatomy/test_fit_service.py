@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from pleura_testing import wait_for
+from pleura_testing import wait_declarations, wait_for, wait_queryable
 from pydantic import ValidationError
 
 from schemas import (
@@ -47,7 +47,7 @@ def service(hub_and_peer, body_model):
         fits = FitService(site, lambda s, m: anatomy.set_model(m, s), fitter=small_fit)
         with Site("client", "fitz", peer, stats_period_s=0) as client:
             assert wait_for(lambda: len(client.session.info.peers_zid()) > 0)
-            time.sleep(0.3)
+            assert wait_queryable(client.session, FIT)
             yield client, fits
         fits.close()
 
@@ -82,12 +82,13 @@ def test_a_fit_is_a_job_with_progress_then_a_model_then_a_cache_hit(service, cap
     client, fits = service
     progress = client.subscribe("pleura/fitz/anatomy/progress/*", FitProgress)
     models = client.subscribe(client.keys.anatomy_model, AnatomyModel)
+    wait_declarations(client.session, fits.site.session)  # both known before the first
     payload = encode(FitRequest(session="fitz", subject_id="test", captures=capture.captures))
     t0 = time.monotonic()
     reply = _ask(client, payload)
     assert reply.accepted and reply.job_id and not reply.cache_hit
     assert time.monotonic() - t0 < 20  # answered before the fit, not after it
-    assert wait_for(lambda: any(r.message.done for r in list(progress._queue)), 300.0)
+    assert wait_for(lambda: any(r.message.done for r in progress.peek()), 300.0)
     stages = [r.message.stage for r in progress.drain()]
     assert "body_fit" in stages and stages[-1] == "done"
     assert wait_for(lambda: models.latest() is not None, 10.0)

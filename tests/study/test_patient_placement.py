@@ -20,7 +20,7 @@ def test_an_unreachable_patient_is_stood_closer_until_the_robot_reaches_it(
         # out of reach by 24 mm at the drawn place, 10 mm less per centimetre closer
         return {"right_ics2_mcl": max(0.0, 24.0 - 1000.0 * placed[-1]), "left_ics2_mcl": 0.0}
 
-    monkeypatch.setattr(patients, "_synth", synth)
+    monkeypatch.setattr(patients, "synthesise", synth)
     monkeypatch.setattr(patients, "exam_point_reach", reach)
     (tmp_path / "subjects" / "study-p9").mkdir(parents=True)
     folder = patients.synthesised("study-p9", tmp_path)
@@ -33,7 +33,7 @@ def test_the_placement_gives_up_after_8_cm_and_says_what_stays_out_of_reach(
     tmp_path: Path, monkeypatch
 ) -> None:
     placed: list[float] = []
-    monkeypatch.setattr(patients, "_synth", lambda name, folder, closer: placed.append(closer))
+    monkeypatch.setattr(patients, "synthesise", lambda name, folder, closer: placed.append(closer))
     monkeypatch.setattr(patients, "exam_point_reach", lambda folder: {"left_ics2_mcl": 90.0})
     (tmp_path / "subjects" / "study-p9").mkdir(parents=True)
     folder = patients.synthesised("study-p9", tmp_path)

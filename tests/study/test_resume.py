@@ -1,5 +1,5 @@
 """`pleura study --resume`: which saved trials an interrupted study keeps, from the files the
-study itself writes (study_run._save and exam_result.json)."""
+study itself writes (study_run.save_study and exam_result.json)."""
 
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def _saved_study(out: Path, design: StudyDesign, statuses: dict[str, str]) -> No
             rows[trial.trial_id] = trial_rows(trial.as_dict(), result)
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic() - 100.0
-    study_run._save(out, design, trials, records, rows, started, 1.0, {}, 0.0)
+    study_run.save_study(out, design, trials, records, rows, started, 1.0, {}, 0.0)
 
 
 DESIGN = StudyDesign(patients=("study-p1", "study-p2"), points=("right_ics2_mcl",))
