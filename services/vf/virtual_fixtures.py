@@ -158,6 +158,11 @@ class VirtualFixtures:
     def failed_solves(self) -> int:
         return self._pos.failed_solves + self._orient.failed_solves
 
+    @property
+    def position_failed_solves(self) -> int:
+        """Cycles whose position QP failed (each held the last constrained position)."""
+        return self._pos.failed_solves
+
     def step(self, ref_position: Vec3, ref_orientation: Quat, t: float) -> VFResult:
         """One cycle. t: seconds on the caller's clock (the fixtures own none)."""
         t0 = self._timer()

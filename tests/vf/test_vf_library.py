@@ -332,8 +332,8 @@ def test_failed_solve_holds_the_last_constrained_pose_and_is_counted(geometry, m
     prev, fails = start, 0
     for i in range(400):
         r = vf.step(tuple(c), _down(), i * 1e-3)  # into the rib
-        if vf._pos.failed_solves > fails:  # this cycle's position QP failed: pose held
-            fails = vf._pos.failed_solves
+        if vf.position_failed_solves > fails:  # this cycle's position QP failed: pose held
+            fails = vf.position_failed_solves
             assert r.position == tuple(prev)
         prev = r.position
         # a feasible wanted step still moves, so the probe never gets into the rib
