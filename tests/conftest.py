@@ -53,8 +53,9 @@ CACHES = {
 
 
 def repository_entries() -> set[str] | None:
-    """`git status` of the repository, ignored and untracked files one by one, less the
-    caches and the virtual environment (None where git cannot say)."""
+    """The repository's untracked and ignored files, one by one (`git status`), less the
+    caches and the virtual environment; None where git cannot say. (Changes to tracked
+    files are left out: those are someone's edits while the tests run.)"""
     argv = [
         "git", "-C", str(REPO), "status", "--porcelain", "--ignored", "--untracked-files=all",
         "-z", "--", ".", ":(exclude).venv", ":(exclude,glob)**/__pycache__/**",
@@ -68,7 +69,9 @@ def repository_entries() -> set[str] | None:
     entries = set()
     for entry in done.stdout.split("\0"):
         parts = Path(entry[3:]).parts
-        if entry and not any(p in CACHES or p.endswith(".egg-info") for p in parts):
+        if entry[:2] not in ("??", "!!"):
+            continue
+        if not any(p in CACHES or p.endswith(".egg-info") for p in parts):
             entries.add(entry)
     return entries
 
@@ -87,7 +90,7 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     if new:
         reporter = session.config.pluginmanager.get_plugin("terminalreporter")
         lines = "\n".join(f"  {entry}" for entry in new)
-        message = f"the tests wrote into the repository (write under tmp_path):\n{lines}"
+        message = f"\nthe tests wrote into the repository (write under tmp_path):\n{lines}"
         if reporter is not None:
             reporter.write_line(message, red=True)
         session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -10,24 +10,18 @@ the session and replay.
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import ormsgpack
 import pytest
 from mcap.records import Channel, Message
+from pleura_testing import CliProcess, free_port, wait_for
+from pleura_testing import pleura_argv as pleura
 
 from services.recorder.recovery import read_records
-
-REPO = Path(__file__).resolve().parents[2]
-SHARED_PATIENT = REPO / "runs" / "subjects" / "default"
-
-
-def pleura(*args: str) -> list[str]:
-    return [sys.executable, "-m", "services.cli", *args]
 
 
 def read_topics(path: Path) -> dict[str, list[tuple[int, bytes]]]:
@@ -42,22 +36,15 @@ def read_topics(path: Path) -> dict[str, list[tuple[int, bytes]]]:
 
 
 @pytest.fixture(scope="module")
-def demo_run(tmp_path_factory) -> Path:
+def demo_run(tmp_path_factory, default_patient_root: Path) -> Path:
     out = tmp_path_factory.mktemp("demo")
-    if not (SHARED_PATIENT / "captures" / "captures.json").exists():
-        subprocess.run(
-            pleura("anatomy", "synth", "--subject", "default", "-o", str(SHARED_PATIENT)),
-            check=True,
-            cwd=REPO,
-            timeout=900,
-        )
     (out / "subjects").mkdir()
-    (out / "subjects" / "default").symlink_to(SHARED_PATIENT)
+    (out / "subjects" / "default").symlink_to(default_patient_root / "subjects" / "default")
     done = subprocess.run(
         pleura("demo", "--points", "1", "--out", str(out), "--session", "e2e", "--headless"),
         capture_output=True,
         text=True,
-        cwd=REPO,
+        cwd=out,
         timeout=900,
     )
     runs = sorted(out.glob("demo-*"))
@@ -111,19 +98,16 @@ def test_the_recording_holds_every_key_of_the_session_and_replays(
     }
     assert expected <= keys, sorted(expected - keys)
     # Replay it into another session and record that: the same keys come back.
-    from pleura_testing import free_port
-
     hub = f"tcp/127.0.0.1:{free_port()}"
     copy = tmp_path / "replayed.mcap"
-    recorder = subprocess.Popen(
-        pleura("record", "--session", "again", "--listen", hub, "-o", str(copy)),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=REPO,
-    )
+    remapped = {k.replace("pleura/e2e/", "pleura/again/") for k in keys}
+    alive = {k for k in remapped if "/alive/" in k}
+    recorder = CliProcess(
+        "record", "--session", "again", "--listen", hub, "-o", str(copy),
+        cwd=tmp_path, stderr=subprocess.STDOUT,
+    )  # fmt: skip
     try:
-        time.sleep(1.0)
+        recorder.wait_for_line("(ready)", 60.0)
         replay = subprocess.run(
             pleura(
                 "replay",
@@ -145,16 +129,15 @@ def test_the_recording_holds_every_key_of_the_session_and_replays(
             ),
             capture_output=True,
             text=True,
-            cwd=REPO,
+            cwd=tmp_path,
             timeout=600,
         )
         assert replay.returncode == 0, replay.stdout + replay.stderr
-        time.sleep(1.0)
+        # every key in the copy, as the recorder closes its chunks
+        assert wait_for(lambda: remapped - set(read_topics(copy)) <= alive, 30.0, 0.2)
     finally:
-        recorder.terminate()
-        recorder.communicate(timeout=30)
+        recorder.stop(signal.SIGTERM)
     replayed = set(read_topics(copy))
-    remapped = {k.replace("pleura/e2e/", "pleura/again/") for k in keys}
     assert remapped - replayed <= {k for k in remapped if "/alive/" in k}, sorted(
         remapped - replayed
     )

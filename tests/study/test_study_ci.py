@@ -6,26 +6,23 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from pleura_testing import pleura_argv
 
 from services.study.results_table import from_csv
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
-def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
+def test_a_one_point_study_runs_both_conditions(tmp_path: Path, default_patient_root: Path):
     out = tmp_path / "study"
-    argv = [
-        sys.executable, "-m", "services.cli", "study", "--patient-names", "default",
-        "--points", "R2", "--profiles", "expert", "--out", str(out),
-        "--subjects-root", str(REPO / "runs"),
-    ]  # fmt: skip
-    done = subprocess.run(argv, capture_output=True, text=True, cwd=REPO, timeout=1700)
+    argv = pleura_argv(
+        "study", "--patient-names", "default", "--points", "R2", "--profiles", "expert",
+        "--out", str(out), "--subjects-root", str(default_patient_root),
+    )  # fmt: skip
+    done = subprocess.run(argv, capture_output=True, text=True, cwd=tmp_path, timeout=1700)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     rows = from_csv((out / "results.csv").read_text())
     assert {r["condition"] for r in rows} == {"baseline", "vf"}
@@ -47,7 +44,7 @@ def test_a_one_point_study_runs_both_conditions(tmp_path: Path):
     # Resumed, the finished study runs no trial again and gives the same table.
     table = (out / "results.csv").read_text()
     mcaps = {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.mcap")}
-    again = subprocess.run([*argv, "--resume"], capture_output=True, text=True, cwd=REPO,
+    again = subprocess.run([*argv, "--resume"], capture_output=True, text=True, cwd=tmp_path,
                            timeout=600)  # fmt: skip
     assert again.returncode == 0, again.stdout[-4000:] + again.stderr[-4000:]
     assert "resuming: 2 of 2 trials kept" in again.stdout
