@@ -36,18 +36,22 @@ class PushOntoRib:
 
     name = "push"
 
+    DURATION_S = 4.0
+
     def __init__(self, target: np.ndarray) -> None:
         self.target = target
         self.start: np.ndarray | None = None
         self.orientation = (1.0, 0.0, 0.0, 0.0)
         self.t0: int | None = None
+        self.elapsed_s = 0.0
+        """Time since the first reading: the push is complete from DURATION_S on."""
 
     def align(self, position, orientation) -> None:
         self.start, self.orientation = np.asarray(position, float), tuple(orientation)
 
     def read(self, t_ns: int) -> DeviceReading:
         self.t0 = self.t0 or t_ns
-        t = (t_ns - self.t0) * 1e-9
+        t = self.elapsed_s = (t_ns - self.t0) * 1e-9
         assert self.start is not None
         above = self.target - np.array([0.08, 0.0, 0.0])
         if t < 2.0:

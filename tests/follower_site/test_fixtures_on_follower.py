@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 from follower_site.standing_chest import PushOntoRib, standing_model
-from pleura_testing import wait_for
+from pleura_testing import observe_for, wait_for
 
 from schemas import ExamEvent, FollowerState, VFStatus, VFSwitch, encode
 from services.follower.core.fixture_slot import FixtureSlot
@@ -40,14 +40,14 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
             def misses_while_loading(model_payload: bytes) -> tuple[int, int]:
                 """Misses in a quiet 3 s window, then in a window with a build and swap."""
                 before = missed()
-                time.sleep(3.0)
+                observe_for(3.0)
                 quiet = missed() - before
                 swaps = slot.swaps
                 before = missed()
                 started = time.monotonic()
                 slot.load_payload(model_payload).result(timeout=120)
                 assert wait_for(lambda: slot.swaps > swaps, 10.0)
-                time.sleep(max(0.0, 3.0 - (time.monotonic() - started)))
+                observe_for(max(0.0, 3.0 - (time.monotonic() - started)))  # the same length
                 return quiet, missed() - before
 
             # Built in another process, memory-mapped, swapped between two cycles: the
@@ -67,11 +67,18 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
                 vf = ls.subscribe(ls.keys.follower_vf, VFStatus, maxlen=100_000)
                 fstate = ls.subscribe(ls.keys.follower_state, FollowerState, maxlen=100_000)
                 events = ls.subscribe(ls.keys.exam_events, ExamEvent)
-                leader = LeaderSite(ls, PushOntoRib(centre))
+                push = PushOntoRib(centre)
+                leader = LeaderSite(ls, push)
                 lt = threading.Thread(target=leader.run, args=(6.0,), daemon=True)
                 lt.start()
-                time.sleep(5.0)
-                states = [r.message for r in vf.drain()]
+                states: list[VFStatus] = []
+
+                def pushed() -> bool:  # the push done, and the reference past the rib
+                    states.extend(r.message for r in vf.drain())
+                    reference = follower.last_result.reference_position
+                    return push.elapsed_s >= push.DURATION_S and reference[0] > centre[0] + 0.01
+
+                assert wait_for(pushed, 10.0)
                 assert any(s.position_active and rib.rib_id in s.active_ribs for s in states)
                 result = follower.last_result
                 assert result.reference_position[0] > centre[0] + 0.01  # pushed past the rib
@@ -85,10 +92,11 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
                     gaps = np.linalg.norm(path[:, None, :] - line[None, :, :], axis=2).min(axis=1)
                     assert gaps.min() > tube.minor_axis_m / 2 + 0.002 - 0.0005, tube.rib_id
                 switch = ls.publisher(ls.keys.vf_switch, VFSwitch)
+                assert wait_for(lambda: switch.matched)
                 switch.publish(enabled=False, source="test")
                 assert wait_for(lambda: not slot.enabled, 2.0)
-                time.sleep(0.3)
                 # Off: the fixtures pass their input (the rate-limited reference) through.
+                assert wait_for(lambda: slot.last is not None and not slot.last.enabled, 2.0)
                 off = slot.last
                 assert off is not None and not off.enabled
                 assert np.allclose(off.position_error, 0.0, atol=1e-9)

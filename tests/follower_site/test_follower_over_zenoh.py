@@ -4,7 +4,6 @@ wire's inputs (a killed leader, the e-stop key), each transition published as an
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -72,7 +71,7 @@ def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
             assert max(abs(f) for s in engaged for f in s.wrench[:3]) < 10.0
             # The e-stop key stops it at once.
             estop = obs.publisher(obs.keys.estop, EStop)
-            time.sleep(0.3)
+            assert wait_for(lambda: estop.matched)
             estop.publish(engaged=True, source="test", reason="unit test")
             assert wait_for(lambda: follower.core.gate.mode == "estop", 2.0)
             assert wait_for(
