@@ -34,6 +34,15 @@ def running_follower(session: str, hub: TransportOptions) -> Iterator[FollowerSi
             follower.close()
 
 
+def _engaged(states, echo_epoch: int | None = None) -> int:
+    """Engaged follower states queued so far (echoing `echo_epoch`'s commands, if given)."""
+    return sum(
+        1
+        for r in states.peek()
+        if r.message.mode == "engaged" and echo_epoch in (None, r.message.echo_epoch)
+    )
+
+
 def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
     hub, peer = hub_and_peer
     with running_follower("fz", hub) as follower:
@@ -43,9 +52,13 @@ def test_follower_follows_then_holds_retracts_and_estops(hub_and_peer) -> None:
             with Site("leader", "fz", peer, stats_period_s=0) as ls:
                 device = FigureEightDevice(period_s=2.0, amplitude_m=(0.03, 0.02))
                 leader = LeaderSite(ls, device)
-                lt = threading.Thread(target=leader.run, args=(2.0,), daemon=True)
+                lt = threading.Thread(target=leader.run, daemon=True)
                 lt.start()
                 assert wait_for(lambda: follower.core.gate.mode == "engaged", 10.0)
+                # The leader runs until the arm has followed it for 500 cycles (about 2 s
+                # on an idle machine; a loaded one takes longer to get there).
+                assert wait_for(lambda: _engaged(states) > 500, 30.0, 0.1)
+                leader.stop()
                 lt.join(10)
             # The leader is gone: hold within the 20 ms timeout, then retract.
             assert wait_for(lambda: follower.core.gate.mode == "retract", 3.0)
@@ -89,8 +102,12 @@ def test_leader_phase_locks_its_commands_to_the_follower_cycle(hub_and_peer) -> 
             with Site("leader", "fp", peer, stats_period_s=0) as ls:
                 leader = LeaderSite(ls, FigureEightDevice(period_s=4.0))
                 assert leader.phase_lock is not None
-                lt = threading.Thread(target=leader.run, args=(4.0,), daemon=True)
+                lt = threading.Thread(target=leader.run, daemon=True)
                 lt.start()
+                # Until 3000 engaged cycles of this leader's commands (about what a 4 s run
+                # gives an idle machine): the lock has had its time, however loaded.
+                assert wait_for(lambda: _engaged(states, ls.epoch) > 3000, 40.0, 0.1)
+                leader.stop()
                 lt.join(15)
             lock = leader.phase_lock
             echoed = [
