@@ -11,6 +11,7 @@ import argparse
 import json
 import threading
 import time
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -41,10 +42,11 @@ def link(hub_and_peer):
     hub, peer = hub_and_peer
     follower = Site("follower", SESSION, hub, stats_period_s=0).open()
     leader = Site("leader", SESSION, peer, stats_period_s=0).open()
-    samples: list[tuple[int, int]] = []
+    samples: list[tuple[int, int, int]] = []
 
     def on_cmd(received: Received[LeaderCommand]) -> None:
-        samples.append((received.message.send_time_ns, received.recv_ns))
+        message = received.message
+        samples.append((message.send_time_ns, received.recv_ns, message.seq))
 
     follower.subscribe(follower.keys.leader_cmd, LeaderCommand, on_cmd)
     publisher = leader.publisher(leader.keys.leader_cmd, LeaderCommand)
@@ -65,18 +67,31 @@ def link(hub_and_peer):
         follower.close()
 
 
-def one_way_ms(samples: list[tuple[int, int]], since_ns: int, seconds: float) -> np.ndarray:
-    """One-way delays (ms) of the samples sent in [since, since + seconds)."""
-    end = since_ns + int(seconds * 1e9)
-    wait_for(lambda: bool(samples) and samples[-1][0] >= end, seconds + 2.0)
-    return np.array([(r - s) / 1e6 for s, r in list(samples) if since_ns <= s < end])
+class Window(NamedTuple):
+    delays_ms: np.ndarray
+    received: float
+    """The fraction of what was sent over the window that arrived (its seq span)."""
+
+
+def one_way_ms(samples: list[tuple[int, int, int]], since_ns: int, count: int) -> Window:
+    """One-way delays (ms) of the first `count` samples sent from `since` on: `count` ms of
+    the 1 kHz stream on an idle machine; a loaded one's sender, skipping cycles, takes
+    longer, and is waited for."""
+
+    def sent_since() -> list[tuple[int, int, int]]:
+        return [x for x in list(samples) if x[0] >= since_ns]
+
+    wait_for(lambda: len(sent_since()) >= count, count / 1000 + 10.0, 0.05)
+    window = sent_since()[:count]
+    span = window[-1][2] - window[0][2] + 1 if window else 1
+    return Window(np.array([(r - s) / 1e6 for s, r, _ in window]), len(window) / span)
 
 
 def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
     follower, leader, samples, endpoint = link
-    base = one_way_ms(samples, time.monotonic_ns(), 0.5)
-    assert len(base) > 400
-    assert np.median(base) < 2.0
+    base = one_way_ms(samples, time.monotonic_ns(), 500)
+    assert len(base.delays_ms) == 500 and base.received > 0.8
+    assert np.median(base.delays_ms) < 2.0
 
     # `pleura net set` from a third session: follower's inbound delay 20 ms.
     rc = pleura_net(
@@ -98,8 +113,9 @@ def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
     printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert printed["site"] == "follower" and printed["rules"][0]["delay_ms"] == 20.0
     assert follower.injector.rule_for(follower.keys.leader_cmd, "in").delay_ms == 20.0
-    d20 = one_way_ms(samples, t_set + 5_000_000, 1.0)
-    assert len(d20) > 900  # no loss
+    window = one_way_ms(samples, t_set + 5_000_000, 1000)
+    assert len(window.delays_ms) == 1000 and window.received > 0.9  # no loss
+    d20 = window.delays_ms
     assert np.median(d20) == pytest.approx(20.0, abs=0.5)
     assert np.percentile(np.abs(d20 - 20.0), 90) < 1.5  # p99: the benchmark's job
 
@@ -109,7 +125,7 @@ def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
     )
     t_set = time.monotonic_ns()
     assert settings.rules[0].delay_ms == 50.0
-    d50 = one_way_ms(samples, t_set + 5_000_000, 1.0)
+    d50 = one_way_ms(samples, t_set + 5_000_000, 1000).delays_ms
     assert np.median(d50) == pytest.approx(50.0, abs=0.5)
     assert np.percentile(np.abs(d50 - 50.0), 90) < 1.5
     seqs_in_order = follower.received_streams.counters(follower.keys.leader_cmd)[0].sequence
@@ -129,7 +145,7 @@ def test_delay_changes_at_run_time_through_the_queryable(link, capsys):
         == 0
     )
     t_set = time.monotonic_ns()
-    after = one_way_ms(samples, t_set + 100_000_000, 0.5)  # past the 50 ms backlog
+    after = one_way_ms(samples, t_set + 100_000_000, 500).delays_ms  # past the 50 ms backlog
     assert np.median(after) < 2.0
     assert get_network_settings(leader.session, SESSION, "follower").rules == []
 
@@ -189,7 +205,8 @@ def test_outbound_rule_of_the_sender_set_through_the_hub(link, capsys):
     t_set = time.monotonic_ns()
     assert "out pleura/**: delay 15 ms" in capsys.readouterr().out
     assert follower.injector.rules == []
-    d15 = one_way_ms(samples, t_set + 5_000_000, 0.5)
-    assert len(d15) > 400
+    window = one_way_ms(samples, t_set + 5_000_000, 500)
+    assert len(window.delays_ms) == 500 and window.received > 0.8
+    d15 = window.delays_ms
     assert np.median(d15) == pytest.approx(15.0, abs=0.5)
     assert leader.injector.delayed > 400
