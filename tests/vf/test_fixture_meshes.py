@@ -4,7 +4,7 @@ tests/mesh_checks.py); the fixtures refuse a tube that is not closed and consist
 probe sphere cannot enter a tube through an end cap.
 
 The fitted default patient's whole model (its ten tubes and its skin) is checked in
-tests/anatomy/test_model_meshes.py, on the anatomy tests' shared fit.
+tests/anatomy/fit/test_model_meshes.py, on the anatomy tests' shared fit.
 """
 
 from __future__ import annotations

@@ -21,8 +21,8 @@ from services.follower.core.workspace import WorkspaceBox
 from services.follower.simulation.sim_robot import SimRobot
 from services.geometry.so3 import from_matrix_array
 
-from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
-from .loops import ScriptedLeader, moving_average
+from ..conftest import PROBE_LONGITUDINAL, SKIN, skin_point
+from ..loops import ScriptedLeader, moving_average
 
 MS = 1_000_000
 QUAT = from_matrix_array(PROBE_LONGITUDINAL)

@@ -17,8 +17,8 @@ from services.follower.control.wrench_estimator import MomentumObserver
 from services.follower.simulation.mujoco_scene import TissueParameters
 from services.follower.simulation.sim_robot import SimRobot
 
-from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
-from .loops import moving_average, run_impedance
+from ..conftest import PROBE_LONGITUDINAL, SKIN, skin_point
+from ..loops import moving_average, run_impedance
 
 DEPTHS_MM = (2, 5, 10, 20)
 CYCLES = 1200

@@ -7,7 +7,6 @@ import threading
 import time
 
 import numpy as np
-from follower_site.standing_chest import PushOntoRib, standing_model
 from pleura_testing import observe_for, wait_for
 
 from schemas import ExamEvent, FollowerState, VFStatus, VFSwitch, encode
@@ -17,6 +16,8 @@ from services.follower.site.follower_site import FollowerSite
 from services.follower.site.geometry_files import GeometryFiles
 from services.leader.site import LeaderSite
 from services.site.site import Site
+
+from .standing_chest import PushOntoRib, standing_model
 
 
 def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:

@@ -12,8 +12,8 @@ from services.follower.core.robot_interface import RobotInterface, RobotState
 from services.follower.simulation.sim_robot import SimRobot
 from services.geometry.so3 import from_matrix_array
 
-from .conftest import PROBE_LONGITUDINAL, SKIN, skin_point
-from .loops import ScriptedLeader
+from ..conftest import PROBE_LONGITUDINAL, SKIN, skin_point
+from ..loops import ScriptedLeader
 
 MS = 1_000_000
 QUAT = from_matrix_array(PROBE_LONGITUDINAL)

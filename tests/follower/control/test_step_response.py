@@ -15,7 +15,7 @@ from services.follower.control.impedance_controller import (
 from services.follower.core.workspace import PROBE_FACING_PATIENT
 from services.follower.simulation.sim_robot import SimRobot
 
-from .loops import run_impedance
+from ..loops import run_impedance
 
 STEP_M = 0.005  # 5 N at 1000 N/m: below the 10 N force limit
 CYCLES = 900

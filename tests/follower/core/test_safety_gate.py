@@ -16,7 +16,7 @@ from services.follower.core.safety_gate import SafetyConfig, SafetyGate
 from services.follower.core.workspace import WorkspaceBox
 from services.geometry.so3 import z_axis
 
-from .loops import ScriptedLeader as Leader
+from ..loops import ScriptedLeader as Leader
 
 MS = 1_000_000
 Q = (1.0, 0.0, 0.0, 0.0)

@@ -95,8 +95,9 @@ def test_a_slot_without_a_transfer_refuses_worker_builds():
 def test_the_standing_chest_the_follower_tests_load_is_closed_and_outward():
     """The synthetic model stood up in front of the robot (a proper rotation and a shift)
     keeps every tube closed, consistently wound and outward, and the skin's normals."""
-    from follower_site.standing_chest import standing_model
     from mesh_checks import assert_closed_outward_tube, assert_oriented_skin
+
+    from .standing_chest import standing_model
 
     model = standing_model()
     for tube in model.tubes:

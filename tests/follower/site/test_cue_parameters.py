@@ -11,7 +11,6 @@ from __future__ import annotations
 import threading
 
 import numpy as np
-from follower_site.standing_chest import PushOntoRib, standing_model
 from pleura_testing import wait_for
 
 from schemas import VFStatus, encode
@@ -23,6 +22,8 @@ from services.leader.force_rendering import ForceRenderer, RenderingParams
 from services.leader.site import LeaderSite
 from services.site.site import Site
 from services.vf import VFParams
+
+from .standing_chest import PushOntoRib, standing_model
 
 CUE = VFParams(cue_amplitude_n=1.5, cue_frequency_hz=40.0, cue_torque_gain=0.6)
 
