@@ -70,45 +70,61 @@ def test_fixtures_hold_the_probe_off_a_rib_and_switch_off(hub_and_peer) -> None:
                 events = ls.subscribe(ls.keys.exam_events, ExamEvent)
                 push = PushOntoRib(centre)
                 leader = LeaderSite(ls, push)
-                lt = threading.Thread(target=leader.run, args=(6.0,), daemon=True)
+                lt = threading.Thread(target=leader.run, daemon=True)
                 lt.start()
-                states: list[VFStatus] = []
+                try:  # the leader pushes until the checks are done
+                    states: list[VFStatus] = []
 
-                def pushed() -> bool:  # the push done, and the reference past the rib
-                    states.extend(r.message for r in vf.drain())
-                    reference = follower.last_result.reference_position
-                    return push.elapsed_s >= push.DURATION_S and reference[0] > centre[0] + 0.01
+                    def pushed() -> bool:  # the push done, and the reference past the rib
+                        states.extend(r.message for r in vf.drain())
+                        reference = follower.last_result.reference_position
+                        return push.elapsed_s >= push.DURATION_S and reference[0] > centre[0] + 0.01
 
-                assert wait_for(pushed, 10.0)
-                assert any(s.position_active and rib.rib_id in s.active_ribs for s in states)
-                result = follower.last_result
-                assert result.reference_position[0] > centre[0] + 0.01  # pushed past the rib
-                # The constrained probe (2 mm sphere) never entered a tube: it stays farther
-                # from every centre line than the tube's semi-minor axis (its thinnest
-                # half-width) plus the radius, less the tessellation's chord error.
-                path = np.array([r.message.constrained_position for r in fstate.drain()])
-                assert len(path) > 1000
-                for tube in model.tubes:
-                    line = tube.centre_line.astype(float)
-                    gaps = np.linalg.norm(path[:, None, :] - line[None, :, :], axis=2).min(axis=1)
-                    assert gaps.min() > tube.minor_axis_m / 2 + 0.002 - 0.0005, tube.rib_id
-                switch = ls.publisher(ls.keys.vf_switch, VFSwitch)
-                assert wait_for(lambda: switch.matched)
-                switch.publish(enabled=False, source="test")
-                assert wait_for(lambda: not slot.enabled, 2.0)
-                # Off: the fixtures pass their input (the rate-limited reference) through.
-                assert wait_for(lambda: slot.last is not None and not slot.last.enabled, 2.0)
-                off = slot.last
-                assert off is not None and not off.enabled
-                assert np.allclose(off.position_error, 0.0, atol=1e-9)
-                # (read from another thread than the loop's: within a cycle's step)
-                assert np.allclose(
-                    follower.last_result.constrained_position, off.position, atol=1e-3
-                )
-                assert wait_for(
-                    lambda: any(r.message.kind == "vf.off" for r in events.drain()), 2.0
-                )
-                lt.join(10)
+                    assert wait_for(pushed, 10.0)
+                    assert any(s.position_active and rib.rib_id in s.active_ribs for s in states)
+                    result = follower.last_result
+                    assert result.reference_position[0] > centre[0] + 0.01  # pushed past the rib
+                    # The constrained probe (2 mm sphere) never entered a tube: it stays farther
+                    # from every centre line than the tube's semi-minor axis (its thinnest
+                    # half-width) plus the radius, less the tessellation's chord error.
+                    path = np.array([r.message.constrained_position for r in fstate.drain()])
+                    assert len(path) > 1000
+                    for tube in model.tubes:
+                        line = tube.centre_line.astype(float)
+                        apart = np.linalg.norm(path[:, None, :] - line[None, :, :], axis=2)
+                        gaps = apart.min(axis=1)
+                        assert gaps.min() > tube.minor_axis_m / 2 + 0.002 - 0.0005, tube.rib_id
+                    switch = ls.publisher(ls.keys.vf_switch, VFSwitch)
+                    assert wait_for(lambda: switch.matched)
+                    switch.publish(enabled=False, source="test")
+                    assert wait_for(lambda: not slot.enabled, 2.0)
+                    # Off: the fixtures pass their input (the rate-limited reference) through,
+                    # and the controller's input, validated one bounded step a cycle, reaches
+                    # it from where the fixtures held the probe.
+                    def passed_through() -> bool:
+                        off = slot.last
+                        return (
+                            off is not None
+                            and not off.enabled
+                            and np.allclose(
+                                follower.last_result.constrained_position, off.position, atol=1e-3
+                            )
+                        )
+
+                    assert wait_for(passed_through, 2.0)
+                    off = slot.last
+                    assert off is not None and not off.enabled
+                    assert np.allclose(off.position_error, 0.0, atol=1e-9)
+                    # (read from another thread than the loop's: within a cycle's step)
+                    assert np.allclose(
+                        follower.last_result.constrained_position, off.position, atol=1e-3
+                    )
+                    assert wait_for(
+                        lambda: any(r.message.kind == "vf.off" for r in events.drain()), 2.0
+                    )
+                finally:
+                    leader.stop()
+                    lt.join(10)
         finally:
             follower.stop()
             runner.join(5)
