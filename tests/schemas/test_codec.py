@@ -37,7 +37,9 @@ def _equal(a: object, b: object) -> bool:
 
 
 def test_every_registered_schema_has_an_example() -> None:
-    assert set(examples()) == set(s.registry())
+    # (test modules register schemas of their own, named pleura.test.*: not the wire's)
+    wire = {name for name in s.registry() if not name.startswith("pleura.test.")}
+    assert set(examples()) == wire
 
 
 @pytest.mark.parametrize("name", sorted(examples()))
