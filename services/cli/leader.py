@@ -138,7 +138,7 @@ def _report_rtt_in_statistics(site, leader) -> None:
     on the follower/state stream, so a GUI or a recording sees what the leader measures."""
     import numpy as np
 
-    statistics = site.statistics
+    statistics = site.reports.statistics  # what the 1 Hz report publishes
 
     def with_rtt():
         stats = statistics()
@@ -150,7 +150,7 @@ def _report_rtt_in_statistics(site, leader) -> None:
                     stream.rtt_us_p50, stream.rtt_us_p99 = float(p50), float(p99)
         return stats
 
-    site.statistics = with_rtt
+    site.reports.statistics = with_rtt
 
 
 def device_and_exam(args: argparse.Namespace, site):
