@@ -97,7 +97,6 @@ def run(args: argparse.Namespace) -> int:
             expected_delay_s=args.expected_delay,
         )
         on_stop_signal(leader.stop)
-        _report_rtt_in_statistics(site, leader)
         gui = _start_gui(args)
         if exam is not None:
             leader.run_exam(timeout_s=args.duration)
@@ -131,26 +130,6 @@ def _start_gui(args: argparse.Namespace):
     gui = GuiProcess(argv).start()
     print(f"leader: GUI on {gui_address('0.0.0.0', args.gui_port)}", flush=True)
     return gui
-
-
-def _report_rtt_in_statistics(site, leader) -> None:
-    """The leader's RTT (p50/p99 of the last ~1000 round trips) in its 1 Hz link statistics,
-    on the follower/state stream, so a GUI or a recording sees what the leader measures."""
-    import numpy as np
-
-    statistics = site.reports.statistics  # what the 1 Hz report publishes
-
-    def with_rtt():
-        stats = statistics()
-        recent = leader.rtt.values[-1000:]
-        if recent:
-            p50, p99 = np.percentile(recent, [50, 99])
-            for stream in stats.streams:
-                if stream.key == site.keys.follower_state:
-                    stream.rtt_us_p50, stream.rtt_us_p99 = float(p50), float(p99)
-        return stats
-
-    site.reports.statistics = with_rtt
 
 
 def device_and_exam(args: argparse.Namespace, site):

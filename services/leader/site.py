@@ -39,6 +39,14 @@ class RttSamples:
     def percentile(self, q: float) -> float:
         return float(np.percentile(self.values, q)) if self.values else float("nan")
 
+    def recent_p50_p99(self, count: int = 1000) -> tuple[float, float] | None:
+        """p50 and p99 (µs) of the last `count` round trips; None before the first."""
+        recent = self.values[-count:]
+        if not recent:
+            return None
+        p50, p99 = np.percentile(recent, [50, 99])
+        return float(p50), float(p99)
+
 
 class LeaderSite:
     """The device at 1 kHz: its pose out as LeaderCommand, the rendered wrench back in.
@@ -87,6 +95,8 @@ class LeaderSite:
         self._aligned_to: int | None = None
         self._exam_started = False
         site.extra_statistics = self.loop.link_statistics_fields
+        # what the leader measures, in its 1 Hz link statistics (a GUI, a recording)
+        site.report_round_trips(site.keys.follower_state, self.rtt.recent_p50_p99)
 
     @property
     def latest_state(self) -> Received[FollowerState] | None:

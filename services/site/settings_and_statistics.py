@@ -73,6 +73,7 @@ class SettingsAndStatistics:
         self.period_s = period_s
         self.extra_statistics: Callable[[], dict[str, Any]] | None = None
         """More LinkStatistics fields (a site's loop figures), asked for at each report."""
+        self._round_trips: dict[str, Callable[[], tuple[float, float] | None]] = {}
         self._publisher = publisher
         self._check_rules = check_rules
         self._settings: SiteSettings | None = None
@@ -149,16 +150,29 @@ class SettingsAndStatistics:
         )
 
     # -- statistics -----------------------------------------------------------------------
+    def report_round_trips(self, key: str, p50_p99_us: Callable[[], tuple[float, float] | None]):
+        """Report the round trips a site measures on a received stream (the leader's, from
+        the follower's echo of its commands) with that stream's statistics:
+        `p50_p99_us()` is asked at each report (None: no round trip yet)."""
+        self._round_trips[key] = p50_p99_us
+
     def statistics(self) -> LinkStatistics:
         """The link statistics of the window now ending (unstamped: as reported)."""
         extra = self.extra_statistics() if self.extra_statistics else {}
+        streams = self.received_streams.snapshot(self.period_s)
+        for i, stream in enumerate(streams):
+            measured = self._round_trips.get(stream.key)
+            rtt = measured() if measured is not None else None
+            if rtt is not None:
+                update = {"rtt_us_p50": float(rtt[0]), "rtt_us_p99": float(rtt[1])}
+                streams[i] = stream.model_copy(update=update)
         return LinkStatistics(
             epoch=self.epoch,
             seq=0,
             send_time_ns=time.monotonic_ns(),
             site=self.name,
             window_s=self.period_s,
-            streams=self.received_streams.snapshot(self.period_s),
+            streams=streams,
             injected_dropped=self.injector.dropped,
             injected_delayed=self.injector.delayed,
             **extra,

@@ -280,3 +280,10 @@ class Site:
 
     def statistics(self) -> LinkStatistics:
         return self.reports.statistics()
+
+    def report_round_trips(
+        self, key: str, p50_p99_us: Callable[[], tuple[float, float] | None]
+    ) -> None:
+        """Round trips this site measures on `key`, reported with that stream's link
+        statistics (see SettingsAndStatistics.report_round_trips)."""
+        self.reports.report_round_trips(key, p50_p99_us)

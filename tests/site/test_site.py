@@ -383,3 +383,26 @@ def test_handlers_get_one_read_only_message_type_per_schema(hub_and_peer) -> Non
         assert got[0].to_model() == sent and (got[1].seq, got[1].buttons) == (2, 3)
         with pytest.raises(AttributeError):
             got[0].engaged = True
+
+
+def test_round_trips_a_site_measures_go_out_with_its_link_statistics(hub_and_peer) -> None:
+    hub, peer = hub_and_peer
+    with Site("leader", "t", hub, stats_period_s=0.2) as ld:
+        ld.subscribe(ld.keys.follower_state, s.FollowerState)
+        measured: list[tuple[float, float] | None] = [None]
+        ld.report_round_trips(ld.keys.follower_state, lambda: measured[0])
+        with Site("gui", "t", peer, stats_period_s=0) as gui:
+            assert _connected(ld, gui)
+            stats = gui.subscribe(gui.keys.net_stats("leader"), s.LinkStatistics)
+            reported: list = []  # the leader's follower/state stream, report by report
+
+            def reports() -> list:
+                for r in stats.drain():
+                    reported.extend(x for x in r.message.streams if x.key == ld.keys.follower_state)
+                return reported
+
+            assert wait_for(lambda: len(reports()) > 0, 3.0)
+            assert reported[-1].rtt_us_p50 is None  # nothing measured yet
+            measured[0] = (850.0, 2100.0)
+            assert wait_for(lambda: reports()[-1].rtt_us_p50 is not None, 3.0)
+            assert (reported[-1].rtt_us_p50, reported[-1].rtt_us_p99) == (850.0, 2100.0)
