@@ -16,7 +16,7 @@ as soft tissue over the ribs under a probe) with a damping ratio of about 0.9, s
 ring little. The patch is gravity-compensated, so only the probe loads the spring.
 Limits of the lumped model: the whole patch moves, along its mean normal only (exact where
 the skin faces the robot, stiffer by 1/cos² of the angle where it is oblique), and the
-skin does not shear sideways; tests/follower/test_contact.py measures the stiffness.
+skin does not shear sideways; tests/follower/control/test_contact.py measures the stiffness.
 """
 
 from __future__ import annotations
