@@ -21,6 +21,7 @@ decides and explains them). Those live with `Publisher` (publisher.py) and `Subs
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any
 
@@ -37,7 +38,7 @@ from services.site.site_edge import SiteEdge
 from services.site.stream_counters import StreamCounters
 
 
-class MapSender:
+class MapSender(ABC):
     """`Publisher`'s wire-map half: `fields()` and `send_fields()` (attributes set by
     Publisher.__init__)."""
 
@@ -119,14 +120,14 @@ class MapSender:
             self.seq -= 1
 
     # Publisher's: the model path and what the network model or a lockstep batch takes.
-    def _validated(self, fields: dict[str, Any]) -> Any:
-        raise NotImplementedError
+    @abstractmethod
+    def _validated(self, fields: dict[str, Any]) -> Any: ...
 
-    def _put_modelled(self, payload: bytes) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _put_modelled(self, payload: bytes) -> None: ...
 
 
-class SampleReceiver:
+class SampleReceiver(ABC):
     """`Subscription`'s 1 kHz half: the Zenoh callback and the delivery of a decoded
     message (attributes set by Subscription.__init__)."""
 
@@ -204,23 +205,23 @@ class SampleReceiver:
                 delivered[epoch] = seq
 
     # Subscription's: what leaves the 1 kHz path.
-    def _take_batch(self, key: str, arrival: int, payload: bytes) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _take_batch(self, key: str, arrival: int, payload: bytes) -> None: ...
 
-    def _take(self, key: str, arrival: int, payload: bytes) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _take(self, key: str, arrival: int, payload: bytes) -> None: ...
 
-    def _accept(self, key: str, recv_ns: int, payload: bytes) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _accept(self, key: str, recv_ns: int, payload: bytes) -> None: ...
 
-    def _counters(self, key: str) -> StreamCounters:
-        raise NotImplementedError
+    @abstractmethod
+    def _counters(self, key: str) -> StreamCounters: ...
 
-    def _hold_until_due(self, received: Any, hold: Any) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _hold_until_due(self, received: Any, hold: Any) -> None: ...
 
-    def _hand_on(self, received: Any) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _hand_on(self, received: Any) -> None: ...
 
-    def _handler_failed(self, received: Any) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _handler_failed(self, received: Any) -> None: ...
