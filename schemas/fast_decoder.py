@@ -10,8 +10,11 @@ a payload straight into it: parsing, validation and the instance in one C call. 
 floats become the bounds ±float max, which NaN and ±inf fail; the schema tag (`_schema`,
 `_v`) must be the model's own, exactly.
 
-A twin reads like its model (`state.tcp_position`, `state.SCHEMA`, `state.SIM_TIMED`); it
-cannot be changed, and `to_model()` gives the pydantic message where one is needed.
+A twin reads like its model (`state.tcp_position`, `state.SCHEMA`, `state.SIM_TIMED`); its
+attributes cannot be reassigned (a list field is still a list: leave it as it came), and
+`to_model()` gives the pydantic message where one is needed. A model whose checks a twin
+cannot repeat (validators, constraints other than numeric bounds and finiteness, a
+configuration other than the wire models' own) has no twin: pydantic decodes it.
 
 It only ever *accepts*: any payload msgspec refuses goes to pydantic, which accepts it (the
 twin is then built from pydantic's model) or raises the specific `PayloadError`. Tests check
@@ -39,6 +42,10 @@ FLOAT_MAX = sys.float_info.max
 
 FAST_REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
 """What `FastDecoder.decode_fast` raises for a payload pydantic must decide."""
+
+PLAIN_CONFIG = {"extra": "ignore", "arbitrary_types_allowed": True}
+"""The wire models' configuration (schemas.base.Message): the only one a twin reproduces
+(unknown keys ignored, as msgspec does)."""
 
 TAG_ATTRIBUTES = ("wire_schema", "wire_version")
 """A twin's attributes for the payload's `_schema` and `_v` (checked by msgspec)."""
@@ -82,20 +89,20 @@ def _translate(annotation: Any, meta: list[Any]) -> Any:
         return Annotated[float, msgspec.Meta(**bounds)] if bounds else float
     if annotation is int:
         return Annotated[int, msgspec.Meta(**bounds)] if bounds else int
-    if annotation in (bool, str):
-        if bounds or any(isinstance(m, FieldInfo) for m in meta):
-            raise TypeError("constrained bool/str")
-        return annotation
-    if origin is Literal and all(type(a) is str for a in args):
-        return annotation
     if origin in (types.UnionType, typing.Union) and len(args) == 2 and type(None) in args:
         inner = next(a for a in args if a is not type(None))
         return _translate(inner, meta) | None
-    if origin is tuple and args and Ellipsis not in args and not bounds:
+    if bounds or finite:  # on a bool, a string or a container: not the twin's to check
+        raise TypeError(f"no fast path for a constrained {annotation!r}")
+    if annotation in (bool, str):
+        return annotation
+    if origin is Literal and all(type(a) is str for a in args):
+        return annotation
+    if origin is tuple and args and Ellipsis not in args:
         return tuple[tuple(_translate(a, []) for a in args)]  # type: ignore[misc]
-    if origin is list and len(args) == 1 and not bounds:
+    if origin is list and len(args) == 1:
         return list[_translate(args[0], [])]  # type: ignore[misc]
-    if origin is dict and len(args) == 2 and args[0] is str and not bounds:
+    if origin is dict and len(args) == 2 and args[0] is str:
         return dict[str, _translate(args[1], [])]  # type: ignore[misc]
     raise TypeError(f"no fast path for {annotation!r}")
 
@@ -125,6 +132,8 @@ class FastDecoder:
             return None
         if model.__pydantic_post_init__ is not None or model.__private_attributes__:
             return None  # a twin would skip them
+        if dict(model.model_config) != PLAIN_CONFIG:
+            return None  # strict, forbidding extras...: settings only pydantic applies
         decorators = model.__pydantic_decorators__  # (read only: what the model declares)
         if any(getattr(decorators, f.name) for f in dataclasses.fields(decorators)):
             return None  # validators (or serialisers) of the model's own: only it runs them
@@ -160,7 +169,7 @@ class FastDecoder:
             f"{model.__name__}Twin",
             fields,
             kw_only=True,  # fields keep the model's order, defaults or not
-            frozen=True,  # read-only, as a received message should be
+            frozen=True,  # its attributes read-only, as a received message's should be
             gc=False,  # flat values only: nothing for the cycle collector to find
             namespace=constants,
             module=__name__,
@@ -177,7 +186,11 @@ class FastDecoder:
         try:
             return self.decode_fast(payload)
         except FAST_REFUSED:
-            return self.twin_of(decode_with_pydantic(payload, self.model))
+            return self.decode_refused(payload)
+
+    def decode_refused(self, payload: bytes) -> Any:
+        """`decode` of a payload msgspec already refused: pydantic's twin, or its error."""
+        return self.twin_of(decode_with_pydantic(payload, self.model))
 
 
 _CACHE: dict[type[Message], FastDecoder | None] = {}

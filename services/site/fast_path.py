@@ -86,7 +86,8 @@ class MapSender(ABC):
             fields["send_time_ns"] = (
                 time.monotonic_ns() if site.sim_hold is None else site.clock.now_ns()
             )
-        if self._validates if validate is None else validate or self._bulk:
+        # (bulk arrays are laid out by the model: such a map is always built)
+        if self._bulk or (self._validates if validate is None else validate):
             message = self._validated(fields)
             payload = encode(message)
         else:
@@ -156,7 +157,7 @@ class SampleReceiver(ABC):
             try:
                 message = decode(payload)
             except FAST_REFUSED:  # pydantic decides, and explains
-                self._accept(key, arrival, payload)
+                self._accept(key, arrival, payload, refused=True)
                 return
             if self._stream:
                 self._deliver(key, arrival, message, message.epoch, message.seq)
@@ -212,7 +213,7 @@ class SampleReceiver(ABC):
     def _take(self, key: str, arrival: int, payload: bytes) -> None: ...
 
     @abstractmethod
-    def _accept(self, key: str, recv_ns: int, payload: bytes) -> None: ...
+    def _accept(self, key: str, recv_ns: int, payload: bytes, refused: bool = False) -> None: ...
 
     @abstractmethod
     def _counters(self, key: str) -> StreamCounters: ...

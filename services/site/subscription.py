@@ -79,6 +79,8 @@ class Subscription(SampleReceiver, Generic[M]):
         """A known schema's decoder: its twin's (msgspec, then pydantic), or pydantic's."""
         if cls is not None:
             self._decode = fast.decode if fast is not None else partial(decode, expected=cls)
+        self._decode_refused = fast.decode_refused if fast is not None else self._decode
+        """What decodes a payload the fast path's msgspec already refused (not twice)."""
         self._straight = realtime and not self.deferred
         """Samples go from the Zenoh callback straight to decoding (unless the network
         model holds them): on the real-time clock, not deferred."""
@@ -153,14 +155,16 @@ class Subscription(SampleReceiver, Generic[M]):
             self.overflowed += 1
         arrived.append((key, recv_ns, payload))
 
-    def _accept(self, key: str, recv_ns: int, payload: bytes) -> None:
-        """Decode (the fast decoder first, pydantic for what it refuses), then `_deliver`."""
+    def _accept(self, key: str, recv_ns: int, payload: bytes, refused: bool = False) -> None:
+        """Decode (the fast decoder first, pydantic for what it refuses: at once when the
+        fast path's msgspec has `refused` it already), then `_deliver`."""
         if self.closed:
             return
         expected = None if self._decode is not None else expected_schema(key)
         try:
             if self._decode is not None:
-                message: Any = self._decode(payload)
+                decode = self._decode_refused if refused else self._decode
+                message: Any = decode(payload)
             else:  # a key expression: the schema its key carries, or any
                 message = decode_received(payload, expected)
         except PayloadError as exc:

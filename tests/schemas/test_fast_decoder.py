@@ -10,7 +10,7 @@ import ormsgpack
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pydantic import Field, ValidationError, field_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator
 
 import schemas as s
 from schemas.codec import to_dict
@@ -185,10 +185,36 @@ class _Constrained(s.StreamMessage):
     values: Annotated[list[float], Field(max_length=3)] = Field(default_factory=list)
 
 
-@pytest.mark.parametrize("model", [_Validated, _Constrained])
+class _Forbidding(s.StreamMessage):
+    """A flat message that refuses unknown keys (a twin would ignore them)."""
+
+    SCHEMA: ClassVar[str] = "pleura.test.Forbidding"
+    VERSION: ClassVar[str] = "1.0"
+    model_config = ConfigDict(extra="forbid")
+    value: float = 0.0
+
+
+class _FiniteList(s.StreamMessage):
+    """Finiteness asked of a whole list, not of its elements."""
+
+    SCHEMA: ClassVar[str] = "pleura.test.FiniteList"
+    VERSION: ClassVar[str] = "1.0"
+    values: Annotated[list[float], Field(allow_inf_nan=False)] = Field(default_factory=list)
+
+
+BREAKS = {
+    _Validated: {"value": 5.0},
+    _Constrained: {"values": [1.0, 2.0, 3.0, 4.0]},
+    _Forbidding: {"unknown": 1},
+}
+
+
+@pytest.mark.parametrize("model", [_Validated, _Constrained, _Forbidding, _FiniteList])
 def test_a_model_with_checks_a_twin_cannot_make_keeps_the_pydantic_path(model) -> None:
     assert fast_decoder(model) is None
-    too_much = {"value": 5.0} if model is _Validated else {"values": [1.0, 2.0, 3.0, 4.0]}
+    if model not in BREAKS:
+        return
+    too_much = BREAKS[model]
     payload = s.encode(model(epoch=1, seq=1, send_time_ns=1))
     fields = ormsgpack.unpackb(payload)
     fields.update(too_much)
