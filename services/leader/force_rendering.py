@@ -29,10 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from services.geometry import so3
-from services.vf.cues import CueSynthesiser
-
-Wrench = tuple[float, float, float, float, float, float]
-_ZERO: Wrench = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+from services.vf.cues import ZERO_WRENCH, CueSynthesiser, Wrench
 
 
 @dataclass(frozen=True)
@@ -138,7 +135,7 @@ class ForceRenderer:
             if self._vf_t is None
             else _fade((t_ns - self._vf_t) / 1e9, p.stale_after_s, p.fade_s)
         )
-        contact = _ZERO
+        contact = ZERO_WRENCH
         if fresh_state > 0.0:
             g = p.contact_gain * self._gain * fresh_state
             contact = tuple(g * float(v) for v in self._state.wrench)

@@ -24,18 +24,19 @@ from typing import Any
 from services.vf.params import VFParams
 
 Wrench = tuple[float, float, float, float, float, float]
-NO_CUE: Wrench = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+ZERO_WRENCH: Wrench = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class CueParameters:
-    """What the operator feels of the fixtures, as the follower's VFParams set it."""
+    """What the operator feels of the fixtures, as the follower's VFParams set it (their
+    defaults are the paper's: 0.45 N, 80 Hz, 0.2 N·m/rad)."""
 
-    amplitude_n: float = 0.45
+    amplitude_n: float
     """a: amplitude of the vibrotactile force."""
-    frequency_hz: float = 80.0
+    frequency_hz: float
     """h: its frequency."""
-    torque_gain: float = 0.2
+    torque_gain: float
     """b: N·m per rad of orientation error."""
 
     @classmethod
@@ -81,7 +82,7 @@ class CueSynthesiser:
             step = dt / self.ramp_s
             self.envelope = min(1.0, max(0.0, self.envelope + (step if vibrating else -step)))
         if status is None or freshness <= 0.0:
-            return NO_CUE
+            return ZERO_WRENCH
         g = gain * freshness
         fx = fy = fz = tx = ty = tz = 0.0
         if self.envelope > 0.0:

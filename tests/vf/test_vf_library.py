@@ -179,7 +179,7 @@ def _Status(position_active, orientation_active, error=(0.0, 0.0, 0.0), **cue):
     return schemas.VFStatus(
         epoch=1, seq=1, send_time_ns=1, enabled=True, position_active=position_active,
         orientation_active=orientation_active, orientation_error=error,
-        **CueParameters(**cue).status_fields(),
+        **CueParameters.of(VFParams(**{f"cue_{k}": v for k, v in cue.items()})).status_fields(),
     )  # fmt: skip
 
 

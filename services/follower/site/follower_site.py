@@ -22,6 +22,7 @@ from services.follower.simulation.simulated_arm import SimulatedArm
 from services.site.qos import StreamKind
 from services.site.rate_loop import FixedRateLoop
 from services.site.site import Received, Site
+from services.vf.cues import CueParameters
 
 log = logging.getLogger("pleura.follower")
 
@@ -72,6 +73,11 @@ class FollowerSite:
                 site.keys.alive("anatomy"), self._on_anatomy_alive
             )
             fixtures.start_worker()
+        self._cue_fields = (
+            CueParameters.of(fixtures.params).status_fields() if fixtures is not None else {}
+        )
+        """The cue's parameters for VFStatus before the fixtures' first step (after it, the
+        step's result carries them)."""
         self.last_result: Any = None
         self.failures = 0
         self.max_force_n = 0.0
@@ -164,6 +170,7 @@ class FollowerSite:
         if fixtures is not None and fixtures.last is not None:
             status.update(fixtures.last.status_fields())
         else:
+            status.update(self._cue_fields)
             status["enabled"] = bool(fixtures is not None and fixtures.enabled)
         status["sim_time_ns"] = sim_time
         self._vf.send_fields(status)

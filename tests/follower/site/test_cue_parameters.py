@@ -18,6 +18,7 @@ from services.follower.core.fixture_slot import FixtureSlot
 from services.follower.simulation.simulated_arm import build_simulated_arm
 from services.follower.site.follower_site import FollowerSite
 from services.follower.site.geometry_files import GeometryFiles
+from services.geometry import so3
 from services.leader.force_rendering import ForceRenderer, RenderingParams
 from services.leader.site import LeaderSite
 from services.site.site import Site
@@ -29,11 +30,15 @@ CUE = VFParams(cue_amplitude_n=1.5, cue_frequency_hz=40.0, cue_torque_gain=0.6)
 
 
 class FeelingPush(PushOntoRib):
-    """PushOntoRib that keeps what the device was asked to render."""
+    """PushOntoRib, its probe tilted 0.6 rad off the aligned pose (past the 0.4 rad cones,
+    so the orientation cue acts too), keeping what the device was asked to render."""
 
     def __init__(self, target: np.ndarray) -> None:
         super().__init__(target)
         self.rendered: list[tuple[int, tuple[float, ...]]] = []
+
+    def align(self, position, orientation) -> None:
+        super().align(position, so3.compose(so3.exp((0.6, 0.0, 0.0)), orientation))
 
     def render(self, wrench, t_ns: int) -> None:
         self.rendered.append((t_ns, tuple(wrench)))
@@ -55,10 +60,14 @@ def test_the_followers_cue_parameters_shape_the_leaders_rendered_wrench(
         runner = threading.Thread(target=follower.run, daemon=True)
         runner.start()
         try:
-            slot.load_payload(encode(model)).result(timeout=120)
-            assert wait_for(lambda: slot.swaps > 0, 10.0)
             with Site("leader", "cue", peer, stats_period_s=0) as ls:
                 statuses = ls.subscribe(ls.keys.follower_vf, VFStatus, maxlen=100_000)
+                # Before any model: no fixture steps yet, the parameters go out all the same.
+                assert wait_for(lambda: statuses.queued > 0, 10.0)
+                first = statuses.drain()[0].message
+                assert (first.cue_amplitude_n, first.cue_frequency_hz) == (1.5, 40.0)
+                slot.load_payload(encode(model)).result(timeout=120)
+                assert wait_for(lambda: slot.swaps > 0, 10.0)
                 device = FeelingPush(centre)
                 renderer = ForceRenderer(RenderingParams(contact_gain=0.0))
                 leader = LeaderSite(ls, device, renderer=renderer)
@@ -67,7 +76,8 @@ def test_the_followers_cue_parameters_shape_the_leaders_rendered_wrench(
                 assert wait_for(lambda: device.vibrating() > 500, 30.0)
                 leader.stop()
                 lt.join(10)
-                active = [r.message for r in statuses.drain() if r.message.position_active]
+                received = [r.message for r in statuses.drain()]
+                active = [s for s in received if s.position_active]
         finally:
             follower.stop()
             runner.join(5)
@@ -91,3 +101,16 @@ def test_the_followers_cue_parameters_shape_the_leaders_rendered_wrench(
     periods = periods[periods < 0.05]  # one period each, not across a pause
     assert len(periods) > 10
     assert 36.0 <= 1.0 / np.median(periods) <= 44.0
+    # Torque: T_c = b ω_err, b the follower's 0.6 N·m/rad (the default is 0.2). While the
+    # link is fresh the leader renders the newest status as it is: most rendered torques
+    # are 0.6 times the error of a status the follower sent.
+    errors = np.sort([np.linalg.norm(s.orientation_error) for s in received])
+    torques = np.linalg.norm(np.array([w[3:] for _, w in device.rendered]), axis=1)
+    torques = torques[torques > 0.0]
+    assert len(torques) > 100
+    at = np.searchsorted(errors, torques / 0.6)
+    above, below = errors[np.minimum(at, len(errors) - 1)], errors[np.maximum(at - 1, 0)]
+    matching = np.isclose(torques / 0.6, above, rtol=1e-9, atol=0.0) | np.isclose(
+        torques / 0.6, below, rtol=1e-9, atol=0.0
+    )
+    assert matching.mean() > 0.5
