@@ -1,8 +1,18 @@
-"""The exam's four points by name, and the short forms the CLI accepts (R2, R4, L2, L4)."""
+"""The exam's four points by name, and the short forms the CLI accepts (R2, R4, L2, L4).
+
+The paper's points: the 2nd and 4th intercostal spaces on the mid-clavicular line, both
+sides. The anatomy's fit locates them on each patient (anatomy/ribs/exam_points.py).
+"""
 
 from __future__ import annotations
 
-from services.anatomy.ribs.exam_points import EXAM_SPACES, exam_point_name
+EXAM_SPACES: tuple[tuple[str, int], ...] = (("right", 2), ("right", 4), ("left", 2), ("left", 4))
+"""(side, intercostal space) of each point, in the exam's order."""
+
+
+def exam_point_name(side: str, space: int) -> str:
+    return f"{side}_ics{space}_mcl"
+
 
 EXAM_POINTS: tuple[str, ...] = tuple(exam_point_name(side, space) for side, space in EXAM_SPACES)
 SHORT_NAMES = {

@@ -15,8 +15,8 @@ import numpy as np
 from services.anatomy.ribs.rib_projection import ProjectedRib, project_along_spine_rays
 from services.anatomy.ribs.skin_surface import SkinSurface
 from services.anatomy.ribs.thorax_frame import ThoraxFrame
+from services.exam.points import EXAM_SPACES, exam_point_name
 
-EXAM_SPACES: tuple[tuple[str, int], ...] = (("right", 2), ("right", 4), ("left", 2), ("left", 4))
 NORMAL_RADIUS_M = 0.015
 """Faces within this radius average into the exam point's normal (about 30 triangles)."""
 
@@ -31,10 +31,6 @@ class ExamSite:
     face: int
     upper_cut: np.ndarray
     lower_cut: np.ndarray
-
-
-def exam_point_name(side: str, space: int) -> str:
-    return f"{side}_ics{space}_mcl"
 
 
 def mid_clavicular_cut(projected: ProjectedRib, frame: ThoraxFrame) -> np.ndarray:
