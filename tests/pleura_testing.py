@@ -12,7 +12,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 import uuid
@@ -22,6 +21,7 @@ from typing import Any
 
 import zenoh
 
+from services.site.process import pleura_command
 from services.site.zenoh_config import free_loopback_port
 
 REPO = Path(__file__).resolve().parents[1]
@@ -109,7 +109,7 @@ def wait_declarations(
 
 def pleura_argv(*args: str) -> list[str]:
     """The command line of `pleura ARGS` run by this interpreter."""
-    return [sys.executable, "-m", "services.cli", *args]
+    return pleura_command(*args)
 
 
 def cli_env() -> dict[str, str]:

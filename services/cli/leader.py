@@ -197,10 +197,10 @@ def _ground_truth(subject: Path | None):
         return None
     import numpy as np
 
+    from services.anatomy.synthetic.subject_folder import ground_truth_folder
     from services.leader.operator_belief import ground_truth_points
 
-    folder = subject / "ground_truth" if (subject / "ground_truth").is_dir() else subject
-    with np.load(folder / "anatomy.npz") as data:
+    with np.load(ground_truth_folder(subject) / "anatomy.npz") as data:
         return ground_truth_points(data)
 
 

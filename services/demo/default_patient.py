@@ -5,8 +5,6 @@ The demo, the study and the benches share them (under OUT/subjects/NAME).
 
 from __future__ import annotations
 
-import contextlib
-import io
 from pathlib import Path
 
 from services.anatomy.service.commands import fit, synth
@@ -28,6 +26,5 @@ def fitted_model(folder: Path, subject_id: str = DEFAULT_SUBJECT_ID) -> Path:
     model = Path(folder) / "fitted_model.npz"
     if not model.exists():
         print(f"  fitting patient {subject_id} from its captures ...", flush=True)
-        with contextlib.redirect_stdout(io.StringIO()):  # the fit's own report lines
-            fit(Path(folder) / "captures", model, subject_id=subject_id, progress=False)
+        fit(Path(folder) / "captures", model, subject_id=subject_id, progress=False)
     return model

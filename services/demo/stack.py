@@ -10,19 +10,14 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
-from services.site.process import stop_child
+from services.site.process import pleura_command, stop_child
 from services.site.zenoh_config import TransportOptions, free_loopback_port, open_session
 
 STOP_ORDER = ("leader", "ultrasound", "follower", "anatomy", "recorder")
 """The recorder stops last so it records everyone's last words."""
-
-
-def pleura_command(*args: str) -> list[str]:
-    return [sys.executable, "-m", "services.cli", *args]
 
 
 class SiteProcesses:

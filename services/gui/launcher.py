@@ -7,9 +7,8 @@ never hold the 1 kHz loop's interpreter lock.
 from __future__ import annotations
 
 import subprocess
-import sys
 
-from services.site.process import stop_child
+from services.site.process import pleura_command, stop_child
 
 
 def gui_address(host: str, port: int) -> str:
@@ -19,7 +18,7 @@ def gui_address(host: str, port: int) -> str:
 
 
 def gui_command(session: str, port: int, connect: list[str], extra: list[str] = ()) -> list[str]:
-    argv = [sys.executable, "-m", "services.cli", "gui", "--session", session, "--port", str(port)]
+    argv = pleura_command("gui", "--session", session, "--port", str(port))
     for endpoint in connect:
         argv += ["--connect", endpoint]
     argv += ["--listen", "tcp/127.0.0.1:0", *extra]

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from services.anatomy.synthetic.subject_folder import ground_truth_folder
 from services.recorder.fixture_plot import plot_fixtures
 from services.recorder.fixture_series import read_fixture_series
 from services.recorder.probe_path_plot import plot_probe_path
@@ -33,8 +34,7 @@ def draw_fixtures_figure(mcap: Path, out: Path, session: str | None = None) -> s
 
 def true_rib_lines(subject: Path) -> list[np.ndarray]:
     """The ground-truth rib centre lines on the skin of an `anatomy synth` folder."""
-    folder = subject / "ground_truth" if (subject / "ground_truth").is_dir() else subject
-    with np.load(folder / "anatomy.npz") as data:
+    with np.load(ground_truth_folder(subject) / "anatomy.npz") as data:
         return [data[k] for k in data.files if k.startswith("skin_rib_")]
 
 

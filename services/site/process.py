@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import threading
 from collections.abc import Callable
+
+
+def pleura_command(*args: str) -> list[str]:
+    """The command line of `pleura ARGS` for a child site run by this interpreter."""
+    return [sys.executable, "-m", "services.cli", *args]
 
 
 def on_stop_signal(stop: Callable[[], None]) -> threading.Event:

@@ -11,7 +11,6 @@ batch's elements in turn).
 
 from __future__ import annotations
 
-import logging
 import time
 from collections import deque
 from typing import Generic, TypeVar
@@ -21,8 +20,7 @@ import zenoh
 from schemas import Message, PayloadError
 from schemas.batch import payloads_in
 from schemas.fast_decoder import decode_received
-
-log = logging.getLogger("pleura.site")
+from services.site.stream_counters import log_dropped
 
 M = TypeVar("M", bound=Message)
 
@@ -48,8 +46,7 @@ class SimTimeRing(Generic[M]):
 
     def _count_invalid(self, exc: PayloadError) -> None:
         self.invalid += 1
-        if self.invalid <= 5:
-            log.warning("dropped payload on %s: %s", self.key, exc)
+        log_dropped(self.key, exc, self.invalid)
 
     def _decoded(self, i: int) -> tuple[int, M | None]:
         """Simulated time and message of the i-th raw sample (-1, None: it does not decode

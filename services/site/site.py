@@ -30,7 +30,6 @@ from schemas import (
     LatencyRule,
     LinkStatistics,
     Message,
-    NetworkSettings,
     PayloadError,
     SessionKeys,
     SiteSettings,
@@ -52,7 +51,7 @@ from services.site.subscription import Subscription
 from services.site.zenoh_config import TransportOptions, open_session
 
 __all__ = ["Received", "Site", "new_epoch"]
-"""`Received` is subscription.py's, here too: what every handler of a site is given."""
+"""`Received` (received.py), here too: what every handler of a site is given."""
 
 log = logging.getLogger("pleura.site")
 
@@ -250,15 +249,6 @@ class Site:
 
     # -- settings and statistics (settings_and_statistics.py) ---------------------------
     @property
-    def parameters(self) -> dict[str, Any]:
-        """The parameters the site's settings carry."""
-        return self.reports.parameters
-
-    @property
-    def stats_period_s(self) -> float:
-        return self.reports.period_s
-
-    @property
     def extra_statistics(self) -> Callable[[], dict[str, Any]] | None:
         """More LinkStatistics fields (the site's loop figures), asked for at each report."""
         return self.reports.extra_statistics
@@ -272,13 +262,8 @@ class Site:
         them on `.../settings/{site}/latest`)."""
         return self.reports.publish_settings(**parameters)
 
-    def network_settings(self) -> NetworkSettings:
-        return self.reports.network_settings()
-
-    def publish_network_settings(self) -> None:
-        self.reports.publish_network_settings()
-
     def statistics(self) -> LinkStatistics:
+        """The link statistics of the window now ending, as the 1 Hz report sends them."""
         return self.reports.statistics()
 
     def report_round_trips(

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from services.anatomy.synthetic import subject_folder
 from services.ultrasound.ground_truth_scene import GroundTruthScene, scene_from_ribs
 
 _RIB_KEY = re.compile(r"^rib_(left|right)_(\d+)_centre$")
@@ -21,8 +22,7 @@ _RIB_KEY = re.compile(r"^rib_(left|right)_(\d+)_centre$")
 
 def ground_truth_folder(path: Path) -> Path:
     """DIR/ground_truth when it exists, else DIR (must hold anatomy.npz and ribs.ply)."""
-    path = Path(path)
-    folder = path / "ground_truth" if (path / "ground_truth").is_dir() else path
+    folder = subject_folder.ground_truth_folder(path)
     for name in ("anatomy.npz", "ribs.ply"):
         if not (folder / name).is_file():
             raise FileNotFoundError(f"{folder}: no {name} (expected an `anatomy synth` folder)")
@@ -61,5 +61,5 @@ def load_ground_truth(path: Path) -> GroundTruthScene:
         curves = rib_curves(data)
     if not curves:
         raise ValueError(f"{folder / 'anatomy.npz'}: no rib curves")
-    name = folder.parent.name if folder.name == "ground_truth" else folder.name
+    name = folder.parent.name if folder.name == subject_folder.GROUND_TRUTH else folder.name
     return scene_from_ribs(skin, read_mesh(folder / "ribs.ply"), curves, name=name)

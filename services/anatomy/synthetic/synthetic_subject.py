@@ -26,6 +26,7 @@ from services.anatomy.ribs.anatomy_geometry import AnatomyGeometry, build_anatom
 from services.anatomy.ribs.anthropometry import anthropometric_measurements
 from services.anatomy.ribs.rib_cage import RibVariation
 from services.anatomy.ribs.rib_tubes import sweep_elliptic_tube
+from services.anatomy.synthetic.subject_folder import GROUND_TRUTH
 
 COHORT_STATURE_M = (1.75, 0.08)
 COHORT_MASS_KG = (81.0, 14.0)
@@ -199,7 +200,7 @@ def write_subject(subject: GroundTruthSubject, out_dir: Path) -> Path:
     (spec, measurements, frame) and anatomy.npz (rib curves, projected centre lines, tubes'
     centre lines, exam points) under out_dir/ground_truth/.
     """
-    folder = Path(out_dir) / "ground_truth"
+    folder = Path(out_dir) / GROUND_TRUTH
     folder.mkdir(parents=True, exist_ok=True)
     rib_v, rib_f = rib_solids(subject)
     for suffix in ("obj", "ply"):

@@ -26,15 +26,12 @@ def load_skin(path: Path) -> Any:
     """The ground-truth skin for the scene: an `anatomy synth` folder (or its
     ground_truth/anatomy.npz), or any triangle mesh file open3d reads (.ply, .obj, .stl),
     in the robot base frame. The height field covers the torso facing the robot."""
+    from services.anatomy.synthetic.subject_folder import ground_truth_folder
     from services.follower.simulation.patient_surface import heightfield_from_mesh
 
     path = Path(path)
     if path.is_dir():
-        path = (
-            path / "ground_truth" / "anatomy.npz"
-            if (path / "ground_truth").is_dir()
-            else path / "anatomy.npz"
-        )
+        path = ground_truth_folder(path) / "anatomy.npz"
     if path.suffix == ".npz":
         with np.load(path) as data:
             vertices, faces = data["skin_vertices"], data["skin_faces"]
