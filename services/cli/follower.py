@@ -207,9 +207,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_vf(args: argparse.Namespace) -> int:
+def _to_the_follower(publisher, send, timeout_s: float = 3.0) -> bool:
+    """Send once the follower's subscription matches (within `timeout_s`); True if it did.
+    Sent either way: a follower may be there and only slow to be matched."""
     import time
 
+    deadline = time.monotonic() + timeout_s
+    while not publisher.matched and time.monotonic() < deadline:
+        time.sleep(0.02)
+    matched = publisher.matched
+    send()
+    time.sleep(0.2)  # the samples leave before the session closes
+    return matched
+
+
+def _nobody(key: str) -> int:
+    print(f"pleura: no follower subscribes to {key}: is one running on this session?")
+    return 1
+
+
+def run_vf(args: argparse.Namespace) -> int:
     from schemas import VFSwitch
     from services.site.site import Site
 
@@ -217,25 +234,29 @@ def run_vf(args: argparse.Namespace) -> int:
         "vf-switch", args.session, transport_from_args(args, "leader"), stats_period_s=0
     ) as site:
         publisher = site.publisher(site.keys.vf_switch, VFSwitch)
-        time.sleep(0.5)  # let the declaration reach the follower
-        publisher.publish(enabled=args.state == "on", source="cli")
-        time.sleep(0.2)
+        sent = _to_the_follower(
+            publisher, lambda: publisher.publish(enabled=args.state == "on", source="cli")
+        )
+    if not sent:
+        return _nobody(site.keys.vf_switch)
     print(f"virtual fixtures {args.state}")
     return 0
 
 
 def run_estop(args: argparse.Namespace) -> int:
-    import time
-
     from schemas import EStop
     from services.site.qos import StreamKind
     from services.site.site import Site
 
     with Site("estop", args.session, transport_from_args(args, "leader"), stats_period_s=0) as site:
         publisher = site.publisher(site.keys.estop, EStop, StreamKind.EVENT)
-        time.sleep(0.5)  # let the declaration reach the follower
-        for _ in range(3):  # a few times: an e-stop must not hinge on one sample
-            publisher.publish(engaged=not args.release, source="cli", reason=args.reason)
-            time.sleep(0.05)
+
+        def send() -> None:
+            for _ in range(3):  # a few times: an e-stop must not hinge on one sample
+                publisher.publish(engaged=not args.release, source="cli", reason=args.reason)
+
+        sent = _to_the_follower(publisher, send)
+    if not sent:
+        return _nobody(site.keys.estop)
     print("e-stop released" if args.release else "e-stop sent")
     return 0
