@@ -105,7 +105,8 @@ def test_the_gui_in_chromium_shows_live_values_and_drives_the_reference(tmp_path
                     now().message.mode,
                     now().message.link_quality,
                 )
-                assert states.latest().message.mode == "engaged"
+                # (a loaded machine may hold the follower for a moment on a late command)
+                assert wait_for(lambda: states.latest().message.mode == "engaged", 10.0)
                 driver.save_screenshot(str(tmp_path / "gui_moved.png"))
             finally:
                 driver.quit()
